@@ -1,0 +1,42 @@
+//! Command-line interface: one file per command.
+
+pub mod calibration;
+pub mod weights;
+
+use clap::{Parser, Subcommand};
+use std::path::PathBuf;
+
+#[derive(Parser, Debug)]
+#[command(
+    name = "dioptra",
+    version,
+    about = "Renderer for multi-focal-plane stereo displays"
+)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Command,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Depth-filter weights of each plane for one dioptric distance.
+    Weights(weights::WeightsArgs),
+    /// Calibration files.
+    #[command(subcommand)]
+    Calibration(calibration::CalibrationCommand),
+}
+
+pub fn run(cli: Cli) -> anyhow::Result<()> {
+    match cli.command {
+        Command::Weights(a) => weights::run(&a),
+        Command::Calibration(c) => calibration::run(&c),
+    }
+}
+
+/// `--calibration FILE`, or the built-in prototype calibration.
+pub fn load_calibration(path: Option<&PathBuf>) -> anyhow::Result<crate::calibration::Calibration> {
+    match path {
+        Some(p) => Ok(crate::calibration::Calibration::load(p)?),
+        None => Ok(crate::calibration::Calibration::builtin()),
+    }
+}

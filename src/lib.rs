@@ -1,0 +1,5 @@
+//! Dioptra: a renderer for multi-focal-plane stereo displays (Akeley 2004).
+
+pub mod calibration;
+pub mod cli;
+pub mod optics;

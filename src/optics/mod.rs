@@ -1,0 +1,20 @@
+//! Pure optics: projections, depth filters and intensity encoding. No GPU here:
+//! this is the reference every GPU pass is checked against.
+
+pub mod depth_filter;
+pub mod frustum;
+pub mod intensity;
+pub mod transfer;
+
+pub use depth_filter::{FilterError, FilterKind, PlaneStack, PlaneWeights, StoredDepthFilter};
+pub use frustum::{FrustumError, Rectangle, ViewFrustum};
+pub use intensity::{PlaneEncoder, Quantisation};
+pub use transfer::{TransferError, TransferFunction};
+
+/// Dioptric distance (1/m) of a distance in metres.
+pub fn diopters(metres: f64) -> f64 {
+    1.0 / metres
+}
+
+/// Angular size of one arcminute in radians.
+pub const ARCMIN: f64 = std::f64::consts::PI / (180.0 * 60.0);
