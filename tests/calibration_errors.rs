@@ -1,0 +1,225 @@
+//! Bad calibrations: one-line errors naming the file, the key and the problem.
+
+use dioptra::calibration::Calibration;
+use std::path::{Path, PathBuf};
+
+fn prototype_text() -> String {
+    std::fs::read_to_string(
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("calibration/prototype-2004.toml"),
+    )
+    .unwrap()
+}
+
+/// Write `text` as a calibration in a fresh temporary folder and load it.
+fn load_text(name: &str, text: &str, extra: &[(&str, &str)]) -> Result<Calibration, String> {
+    let dir = std::env::temp_dir().join(format!("dioptra-cal-{}-{name}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    for (file, body) in extra {
+        std::fs::write(dir.join(file), body).unwrap();
+    }
+    let path: PathBuf = dir.join(format!("{name}.toml"));
+    std::fs::write(&path, text).unwrap();
+    let r = Calibration::load(&path).map_err(|e| e.to_string());
+    std::fs::remove_dir_all(&dir).ok();
+    r
+}
+
+/// The prototype with one substitution, which must apply.
+fn broken(name: &str, from: &str, to: &str) -> String {
+    let text = prototype_text();
+    assert!(
+        text.contains(from),
+        "{name}: '{from}' not in the prototype file"
+    );
+    let text = text.replacen(from, to, 1);
+    let err = load_text(name, &text, &[]).expect_err(name);
+    assert!(!err.contains('\n'), "{name}: not one line: {err}");
+    assert!(
+        err.contains(&format!("{name}.toml")),
+        "{name}: file not named: {err}"
+    );
+    err
+}
+
+fn expect(err: &str, parts: &[&str]) {
+    for p in parts {
+        assert!(err.contains(p), "'{err}' lacks '{p}'");
+    }
+}
+
+#[test]
+fn shipped_calibrations_are_valid() {
+    for f in ["prototype-2004.toml", "laptop.toml"] {
+        let c = Calibration::load(
+            &Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("calibration")
+                .join(f),
+        )
+        .unwrap();
+        assert_eq!(c.planes.len(), 3);
+        assert_eq!(c.tiles.len(), 6);
+        assert!(c.warnings.is_empty(), "{f}: {:?}", c.warnings);
+    }
+    let b = Calibration::builtin();
+    assert_eq!(b.name, "prototype-2004");
+}
+
+#[test]
+fn planes_out_of_order() {
+    let e = broken("order", "distance_m = 0.394", "distance_m = 0.30");
+    expect(&e, &["planes[1]", "strictly ordered", "'mid'"]);
+}
+
+#[test]
+fn distance_not_positive() {
+    expect(
+        &broken("zero", "distance_m = 0.311", "distance_m = 0.0"),
+        &["planes[0].distance_m", "> 0"],
+    );
+    expect(
+        &broken("negative", "distance_m = 0.311", "distance_m = -0.3"),
+        &["planes[0].distance_m", "> 0"],
+    );
+}
+
+#[test]
+fn nan_and_infinity_anywhere() {
+    expect(
+        &broken("nan", "pixel_pitch_mm = 0.1245", "pixel_pitch_mm = nan"),
+        &["monitor.pixel_pitch_mm", "finite"],
+    );
+    expect(
+        &broken("inf", "fov_deg = [18.7, 8.8]", "fov_deg = [inf, 8.8]"),
+        &["planes[0].fov_deg[0]", "finite"],
+    );
+    expect(
+        &broken("ipd", "ipd_m = 0.062", "ipd_m = -inf"),
+        &["eyes.ipd_m", "finite"],
+    );
+}
+
+#[test]
+fn tiles_overlapping_or_off_the_monitor() {
+    expect(
+        &broken(
+            "overlap",
+            "origin_px = [439, 654]",
+            "origin_px = [439, 300]",
+        ),
+        &["tiles[1]", "overlaps tiles[0]"],
+    );
+    expect(
+        &broken(
+            "offscreen",
+            "origin_px = [2171, 1707]",
+            "origin_px = [3000, 1707]",
+        ),
+        &["tiles[5]", "leaves the 3840 x 2400 monitor"],
+    );
+}
+
+#[test]
+fn singular_and_near_singular_homography() {
+    let e = broken(
+        "singular",
+        "size_px = [823, 384]\n",
+        "size_px = [823, 384]\nhomography = [[1.0, 2.0, 0.0], [2.0, 4.0, 0.0], [0.0, 0.0, 1.0]]\n",
+    );
+    expect(&e, &["tiles[0].homography", "singular"]);
+    let e = broken(
+        "nearsingular",
+        "size_px = [823, 384]\n",
+        "size_px = [823, 384]\nhomography = [[1.0, 0.0, 0.0], [0.0, 1e-9, 0.0], [0.0, 0.0, 1.0]]\n",
+    );
+    expect(&e, &["tiles[0].homography", "singular"]);
+    let e = broken(
+        "horizon",
+        "size_px = [823, 384]\n",
+        "size_px = [823, 384]\nhomography = [[1.0, 0.0, 0.0], [0.0, 1.0, 0.0], [-0.002, 0.0, 1.0]]\n",
+    );
+    expect(&e, &["tiles[0].homography", "infinity"]);
+}
+
+#[test]
+fn transfer_tables() {
+    let text = prototype_text().replacen(
+        "transfer = { gamma = 2.2 }   # UNCONFIRMED: default",
+        "transfer = { table = \"near.csv\" } #",
+        1,
+    );
+    // A good table loads, header and comments allowed.
+    let good = "# photometer, cd/m2\ncode,luminance\n0,0.3\n128,40.0\n255,180.0\n";
+    let c = load_text("table", &text, &[("near.csv", good)]).unwrap();
+    assert!((c.planes[0].transfer.luminance(255) - 1.0).abs() < 1e-15);
+    // Non-monotone.
+    let bad = "0,0.3\n100,50.0\n150,45.0\n255,180.0\n";
+    let e = load_text("nonmono", &text, &[("near.csv", bad)]).unwrap_err();
+    expect(
+        &e,
+        &[
+            "nonmono.toml",
+            "planes[0].transfer.table",
+            "non-monotone",
+            "near.csv",
+        ],
+    );
+    // Missing file.
+    let e = load_text("missing", &text, &[]).unwrap_err();
+    expect(
+        &e,
+        &[
+            "missing.toml",
+            "planes[0].transfer.table",
+            "cannot read",
+            "near.csv",
+        ],
+    );
+    // Garbage row.
+    let e = load_text("garbage", &text, &[("near.csv", "0,0\n12,abc\n255,1\n")]).unwrap_err();
+    expect(&e, &["garbage.toml", "line 2", "not two numbers"]);
+    // Not covering the code range.
+    let e = load_text("range", &text, &[("near.csv", "0,0\n200,1\n")]).unwrap_err();
+    expect(&e, &["end at code 255"]);
+}
+
+#[test]
+fn structural_errors() {
+    expect(
+        &broken("unknown", "ipd_m = 0.062", "ipd_m = 0.062\nipd_mm = 62"),
+        &["unknown field", "ipd_mm"],
+    );
+    expect(
+        &broken("syntax", "ipd_m = 0.062", "ipd_m = = 0.062"),
+        &["line"],
+    );
+    expect(
+        &broken(
+            "dup",
+            "plane = \"mid\"\norigin_px = [439, 654]",
+            "plane = \"near\"\norigin_px = [439, 654]",
+        ),
+        &["tiles[1]", "already"],
+    );
+    expect(
+        &broken(
+            "eye",
+            "eye = \"right\"\nplane = \"far\"",
+            "eye = \"centre\"\nplane = \"far\"",
+        ),
+        &["tiles[5].eye", "unknown eye"],
+    );
+    expect(
+        &broken("rotate", "flip_x = true", "rotate_deg = 45"),
+        &["tiles[1].rotate_deg", "multiple of 90"],
+    );
+    expect(
+        &broken("bits", "bits_per_channel = 8", "bits_per_channel = 0"),
+        &["monitor.bits_per_channel"],
+    );
+    let missing = load_text("nofile", "", &[]).unwrap_err();
+    expect(&missing, &["nofile.toml", "missing field"]);
+    let e = Calibration::load(Path::new("/nonexistent/cal.toml"))
+        .unwrap_err()
+        .to_string();
+    expect(&e, &["/nonexistent/cal.toml", "cannot read"]);
+}
