@@ -3,3 +3,5 @@
 pub mod calibration;
 pub mod cli;
 pub mod optics;
+pub mod render;
+pub mod scene;

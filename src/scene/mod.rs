@@ -1,0 +1,89 @@
+//! Scenes: meshes placed in the head frame, with simple materials and light.
+//! Pure data; the scene pass uploads it.
+
+pub mod builtin;
+pub mod mesh;
+
+pub use mesh::{Mesh, Vertex};
+
+use glam::{Mat4, Vec3};
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Material {
+    /// Linear RGB reflectance (or emitted radiance when `unlit`).
+    pub colour: Vec3,
+    /// Checkerboard squares per uv unit; 0 for a plain surface.
+    pub checker: f32,
+    /// Emit `colour` as is, with no lighting: for calibrated stimuli.
+    pub unlit: bool,
+}
+
+impl Material {
+    pub fn plain(colour: Vec3) -> Self {
+        Material {
+            colour,
+            checker: 0.0,
+            unlit: false,
+        }
+    }
+
+    pub fn emissive(colour: Vec3) -> Self {
+        Material {
+            colour,
+            checker: 0.0,
+            unlit: true,
+        }
+    }
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Object {
+    pub mesh: usize,
+    /// Model -> head frame (m).
+    pub model: Mat4,
+    pub material: Material,
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scene {
+    pub name: String,
+    pub meshes: Vec<Mesh>,
+    pub objects: Vec<Object>,
+    /// Direction the light travels, head frame.
+    pub light_dir: Vec3,
+    pub light: Vec3,
+    pub ambient: Vec3,
+}
+
+impl Scene {
+    pub fn new(name: &str) -> Self {
+        Scene {
+            name: name.to_string(),
+            meshes: Vec::new(),
+            objects: Vec::new(),
+            light_dir: Vec3::new(-0.3, -0.5, -1.0).normalize(),
+            light: Vec3::splat(0.75),
+            ambient: Vec3::splat(0.25),
+        }
+    }
+
+    pub fn add_mesh(&mut self, mesh: Mesh) -> usize {
+        self.meshes.push(mesh);
+        self.meshes.len() - 1
+    }
+
+    pub fn add(&mut self, mesh: usize, model: Mat4, material: Material) {
+        self.objects.push(Object {
+            mesh,
+            model,
+            material,
+        });
+    }
+
+    pub fn triangles(&self) -> usize {
+        self.objects
+            .iter()
+            .map(|o| self.meshes[o.mesh].triangles())
+            .sum()
+    }
+}
