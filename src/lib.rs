@@ -2,6 +2,7 @@
 
 pub mod calibration;
 pub mod cli;
+pub mod gpu;
 pub mod optics;
 pub mod render;
 pub mod scene;

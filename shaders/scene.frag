@@ -1,0 +1,34 @@
+#version 460
+#extension GL_EXT_multiview : require
+// Linear radiance of the nearest surface; with `fused`, already weighted by
+// this view's plane (the depth filter folded into the scene pass).
+
+#include "scene_common.glsl"
+#define DEPTH_FILTER_SET 0
+#define DEPTH_FILTER_BINDING 4
+#include "depth_filter.glsl"
+
+layout(location = 0) in vec3 v_normal;
+layout(location = 1) in vec3 v_colour;
+layout(location = 2) in vec2 v_uv;
+layout(location = 0) out vec4 out_radiance;
+
+void main() {
+    ObjectData o = objects[pc.object];
+    vec3 c = o.colour_checker.rgb * v_colour;
+    float squares = o.colour_checker.w;
+    if (squares > 0.0) {
+        vec2 cell = floor(v_uv * squares);
+        c *= mod(cell.x + cell.y, 2.0) < 0.5 ? 1.0 : 0.25;
+    }
+    if (o.unlit == 0u) {
+        vec3 n = normalize(v_normal);
+        n = gl_FrontFacing ? n : -n;
+        float lambert = max(dot(n, -lighting.light_dir.xyz), 0.0);
+        c *= lighting.ambient.rgb + lighting.light.rgb * lambert;
+    }
+    if (pc.fused != 0u) {
+        c *= plane_weight(views[pc.view_base + gl_ViewIndex].plane, gl_FragCoord.z);
+    }
+    out_radiance = vec4(c, 1.0);
+}

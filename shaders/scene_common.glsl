@@ -1,0 +1,42 @@
+// Buffers shared by the scene pass's vertex and fragment shaders.
+
+struct Vertex {
+    float px, py, pz;
+    float nx, ny, nz;
+    float r, g, b;
+    float u, v;
+};
+
+struct ViewData {
+    mat4 matrix;   // head frame -> clip, shrunk to the view's rectangle
+    vec4 edges;    // NDC right and bottom edges of the rectangle
+    uint plane;
+    uint eye;
+    uint pad0;
+    uint pad1;
+};
+
+struct ObjectData {
+    mat4 model;
+    mat4 normal;           // inverse transpose of the model's 3x3
+    vec4 colour_checker;   // rgb, checker squares per uv unit
+    uint unlit;
+    uint pad0;
+    uint pad1;
+    uint pad2;
+};
+
+layout(std430, set = 0, binding = 0) readonly buffer Vertices { Vertex vertices[]; };
+layout(std430, set = 0, binding = 1) readonly buffer Views { ViewData views[]; };
+layout(std430, set = 0, binding = 2) readonly buffer Objects { ObjectData objects[]; };
+layout(std140, set = 0, binding = 3) uniform Lighting {
+    vec4 light_dir;   // direction the light travels
+    vec4 light;
+    vec4 ambient;
+} lighting;
+
+layout(push_constant) uniform Push {
+    uint object;
+    uint view_base;  // first view of this multiview pass
+    uint fused;      // apply the depth filter here (1) or leave it to its pass (0)
+} pc;

@@ -1,0 +1,337 @@
+//! 2D array images (one layer per focal plane / view) with their views, and staging
+//! upload/readback.
+
+use std::sync::Arc;
+
+use anyhow::{anyhow, bail, Context, Result};
+use ash::vk;
+use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
+use gpu_allocator::MemoryLocation;
+
+use super::barrier::{image_barrier, Access};
+use super::buffer::Buffer;
+use super::device::Device;
+
+#[derive(Clone, Copy, Debug)]
+pub struct ImageDesc {
+    pub width: u32,
+    pub height: u32,
+    pub layers: u32,
+    pub format: vk::Format,
+    pub usage: vk::ImageUsageFlags,
+}
+
+pub struct Image {
+    pub raw: vk::Image,
+    pub desc: ImageDesc,
+    pub aspect: vk::ImageAspectFlags,
+    /// `VK_IMAGE_VIEW_TYPE_2D_ARRAY` over all layers (what multiview and compute bind).
+    pub array_view: vk::ImageView,
+    /// One `2D` view per layer (for per-plane sampling or presenting).
+    pub layer_views: Vec<vk::ImageView>,
+    allocation: Option<Allocation>,
+    device: Arc<Device>,
+}
+
+/// Bytes per texel of the formats this project uses; None for compressed/unknown ones.
+pub fn texel_size(format: vk::Format) -> Option<u32> {
+    use vk::Format as F;
+    Some(match format {
+        F::R8_UNORM | F::R8_UINT | F::S8_UINT => 1,
+        F::R16_SFLOAT | F::R16_UNORM | F::R8G8_UNORM | F::D16_UNORM => 2,
+        F::R8G8B8A8_UNORM
+        | F::R8G8B8A8_SRGB
+        | F::B8G8R8A8_UNORM
+        | F::B8G8R8A8_SRGB
+        | F::R32_SFLOAT
+        | F::R32_UINT
+        | F::D32_SFLOAT
+        | F::R16G16_SFLOAT
+        | F::A2B10G10R10_UNORM_PACK32
+        | F::B10G11R11_UFLOAT_PACK32 => 4,
+        F::R16G16B16A16_SFLOAT | F::R32G32_SFLOAT => 8,
+        F::R32G32B32A32_SFLOAT | F::R32G32B32A32_UINT => 16,
+        _ => return None,
+    })
+}
+
+fn aspect_of(format: vk::Format) -> vk::ImageAspectFlags {
+    match format {
+        vk::Format::D32_SFLOAT | vk::Format::D16_UNORM | vk::Format::X8_D24_UNORM_PACK32 => {
+            vk::ImageAspectFlags::DEPTH
+        }
+        vk::Format::D24_UNORM_S8_UINT | vk::Format::D32_SFLOAT_S8_UINT => {
+            vk::ImageAspectFlags::DEPTH | vk::ImageAspectFlags::STENCIL
+        }
+        vk::Format::S8_UINT => vk::ImageAspectFlags::STENCIL,
+        _ => vk::ImageAspectFlags::COLOR,
+    }
+}
+
+impl Image {
+    pub fn new(device: &Arc<Device>, name: &str, desc: ImageDesc) -> Result<Self> {
+        if desc.width == 0 || desc.height == 0 || desc.layers == 0 {
+            bail!("image {name:?}: empty extent {desc:?}");
+        }
+        let info = vk::ImageCreateInfo::default()
+            .image_type(vk::ImageType::TYPE_2D)
+            .format(desc.format)
+            .extent(vk::Extent3D {
+                width: desc.width,
+                height: desc.height,
+                depth: 1,
+            })
+            .mip_levels(1)
+            .array_layers(desc.layers)
+            .samples(vk::SampleCountFlags::TYPE_1)
+            .tiling(vk::ImageTiling::OPTIMAL)
+            .usage(desc.usage)
+            .sharing_mode(vk::SharingMode::EXCLUSIVE)
+            .initial_layout(vk::ImageLayout::UNDEFINED);
+        let raw = unsafe { device.raw.create_image(&info, None) }
+            .with_context(|| format!("vkCreateImage({name}, {desc:?})"))?;
+        let requirements = unsafe { device.raw.get_image_memory_requirements(raw) };
+        let allocation = device.allocator().allocate(&AllocationCreateDesc {
+            name,
+            requirements,
+            location: MemoryLocation::GpuOnly,
+            linear: false,
+            allocation_scheme: AllocationScheme::GpuAllocatorManaged,
+        });
+        let allocation = match allocation {
+            Ok(a) => a,
+            Err(e) => {
+                unsafe { device.raw.destroy_image(raw, None) };
+                return Err(anyhow!(e).context(format!("allocating memory for image {name}")));
+            }
+        };
+        // From here `image` owns everything created so far; its Drop cleans up on error.
+        let mut image = Image {
+            raw,
+            desc,
+            aspect: aspect_of(desc.format),
+            array_view: vk::ImageView::null(),
+            layer_views: Vec::new(),
+            allocation: Some(allocation),
+            device: device.clone(),
+        };
+        let alloc = image.allocation.as_ref().context("allocation")?;
+        unsafe {
+            device
+                .raw
+                .bind_image_memory(raw, alloc.memory(), alloc.offset())
+        }
+        .with_context(|| format!("vkBindImageMemory({name})"))?;
+        device.set_name(raw, name);
+
+        image.array_view = image.create_view(vk::ImageViewType::TYPE_2D_ARRAY, 0, desc.layers)?;
+        device.set_name(image.array_view, &format!("{name} (array view)"));
+        for layer in 0..desc.layers {
+            let view = image.create_view(vk::ImageViewType::TYPE_2D, layer, 1)?;
+            image.layer_views.push(view);
+            device.set_name(view, &format!("{name} (layer {layer})"));
+        }
+        Ok(image)
+    }
+
+    fn create_view(
+        &self,
+        ty: vk::ImageViewType,
+        first_layer: u32,
+        count: u32,
+    ) -> Result<vk::ImageView> {
+        let info = vk::ImageViewCreateInfo::default()
+            .image(self.raw)
+            .view_type(ty)
+            .format(self.desc.format)
+            .subresource_range(self.layers_range(first_layer, count));
+        unsafe { self.device.raw.create_image_view(&info, None) }.context("vkCreateImageView")
+    }
+
+    pub fn extent(&self) -> vk::Extent2D {
+        vk::Extent2D {
+            width: self.desc.width,
+            height: self.desc.height,
+        }
+    }
+
+    pub fn layers_range(&self, first_layer: u32, count: u32) -> vk::ImageSubresourceRange {
+        vk::ImageSubresourceRange::default()
+            .aspect_mask(self.aspect)
+            .base_mip_level(0)
+            .level_count(1)
+            .base_array_layer(first_layer)
+            .layer_count(count)
+    }
+
+    pub fn full_range(&self) -> vk::ImageSubresourceRange {
+        self.layers_range(0, self.desc.layers)
+    }
+
+    /// Records a barrier over all layers from `prev` to `next` usage.
+    pub fn barrier(&self, cmd: vk::CommandBuffer, prev: Access, next: Access) {
+        image_barrier(&self.device, cmd, self.raw, self.full_range(), prev, next);
+    }
+
+    fn layer_bytes(&self) -> Result<u64> {
+        let texel = texel_size(self.desc.format)
+            .with_context(|| format!("no texel size known for {:?}", self.desc.format))?;
+        Ok(self.desc.width as u64 * self.desc.height as u64 * texel as u64)
+    }
+
+    fn copy_region(&self, first_layer: u32, count: u32) -> vk::BufferImageCopy {
+        // Depth+stencil cannot be copied in one region; this copies depth only then.
+        let aspect = if self.aspect.contains(vk::ImageAspectFlags::DEPTH) {
+            vk::ImageAspectFlags::DEPTH
+        } else {
+            self.aspect
+        };
+        vk::BufferImageCopy::default()
+            .image_subresource(
+                vk::ImageSubresourceLayers::default()
+                    .aspect_mask(aspect)
+                    .mip_level(0)
+                    .base_array_layer(first_layer)
+                    .layer_count(count),
+            )
+            .image_extent(vk::Extent3D {
+                width: self.desc.width,
+                height: self.desc.height,
+                depth: 1,
+            })
+    }
+
+    /// Fills all layers with tightly packed `data` (layer after layer) through a staging
+    /// buffer and leaves the image in `next` usage. Previous contents are discarded.
+    pub fn upload(&self, data: &[u8], next: Access) -> Result<()> {
+        if !self.desc.usage.contains(vk::ImageUsageFlags::TRANSFER_DST) {
+            bail!("image upload needs TRANSFER_DST usage");
+        }
+        let expected = self.layer_bytes()? * self.desc.layers as u64;
+        if data.len() as u64 != expected {
+            bail!(
+                "image upload: {} bytes given, {expected} expected",
+                data.len()
+            );
+        }
+        let staging = Buffer::with_data(
+            &self.device,
+            "image upload staging",
+            data,
+            vk::BufferUsageFlags::TRANSFER_SRC,
+        )?;
+        self.device.submit_and_wait(|cmd| {
+            self.barrier(cmd, Access::Undefined, Access::TransferWrite);
+            let region = self.copy_region(0, self.desc.layers);
+            unsafe {
+                self.device.raw.cmd_copy_buffer_to_image(
+                    cmd,
+                    staging.raw,
+                    self.raw,
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    &[region],
+                )
+            };
+            self.barrier(cmd, Access::TransferWrite, next);
+            Ok(())
+        })
+    }
+
+    /// Reads one layer, tightly packed. `current` is how the image was last used (it is
+    /// put back into that usage afterwards).
+    pub fn readback_layer(&self, layer: u32, current: Access) -> Result<Vec<u8>> {
+        if layer >= self.desc.layers {
+            bail!("layer {layer} out of {}", self.desc.layers);
+        }
+        self.readback_layers(layer, 1, current)
+    }
+
+    /// Reads all layers, tightly packed, layer after layer.
+    pub fn readback_all(&self, current: Access) -> Result<Vec<u8>> {
+        self.readback_layers(0, self.desc.layers, current)
+    }
+
+    fn readback_layers(&self, first_layer: u32, count: u32, current: Access) -> Result<Vec<u8>> {
+        // Checked here: validation would catch it, but only when enabled.
+        if !self.desc.usage.contains(vk::ImageUsageFlags::TRANSFER_SRC) {
+            bail!("image readback needs TRANSFER_SRC usage");
+        }
+        let size = self.layer_bytes()? * count as u64;
+        let staging = Buffer::new(
+            &self.device,
+            "image readback staging",
+            size,
+            vk::BufferUsageFlags::TRANSFER_DST,
+            MemoryLocation::GpuToCpu,
+        )?;
+        self.device.submit_and_wait(|cmd| {
+            let range = self.layers_range(first_layer, count);
+            image_barrier(
+                &self.device,
+                cmd,
+                self.raw,
+                range,
+                current,
+                Access::TransferRead,
+            );
+            let region = self.copy_region(first_layer, count);
+            unsafe {
+                self.device.raw.cmd_copy_image_to_buffer(
+                    cmd,
+                    self.raw,
+                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                    staging.raw,
+                    &[region],
+                )
+            };
+            super::barrier::host_read_barrier(&self.device, cmd);
+            if current != Access::Undefined {
+                image_barrier(
+                    &self.device,
+                    cmd,
+                    self.raw,
+                    range,
+                    Access::TransferRead,
+                    current,
+                );
+            }
+            Ok(())
+        })?;
+        staging.read()
+    }
+
+    pub fn device(&self) -> &Arc<Device> {
+        &self.device
+    }
+}
+
+impl Drop for Image {
+    fn drop(&mut self) {
+        unsafe {
+            // Views first: they reference the image.
+            for &view in &self.layer_views {
+                self.device.raw.destroy_image_view(view, None);
+            }
+            if self.array_view != vk::ImageView::null() {
+                self.device.raw.destroy_image_view(self.array_view, None);
+            }
+            self.device.raw.destroy_image(self.raw, None);
+        }
+        if let Some(allocation) = self.allocation.take() {
+            let _ = self.device.allocator().free(allocation);
+        }
+    }
+}
+
+/// IEEE half to f32, for checking RGBA16F readbacks on the CPU.
+pub fn f16_to_f32(h: u16) -> f32 {
+    let sign = if h & 0x8000 != 0 { -1.0 } else { 1.0 };
+    let exp = ((h >> 10) & 0x1f) as i32;
+    let mant = (h & 0x3ff) as f32;
+    match exp {
+        0 => sign * mant * 2f32.powi(-24),
+        31 if mant == 0.0 => sign * f32::INFINITY,
+        31 => f32::NAN,
+        _ => sign * (1.0 + mant / 1024.0) * 2f32.powi(exp - 15),
+    }
+}
