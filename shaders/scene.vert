@@ -1,7 +1,8 @@
 #version 460
 #extension GL_EXT_multiview : require
 // Scene pass: every (eye, plane) view of one multiview pass, each with its own
-// exact projection, shrunk into its tile-sized rectangle of the layer.
+// exact projection, folded onto its tile-sized rectangle of the layer through
+// the guard-band viewport (src/render/layout.rs).
 
 #include "scene_common.glsl"
 
@@ -9,20 +10,12 @@ layout(location = 0) out vec3 v_normal;
 layout(location = 1) out vec3 v_colour;
 layout(location = 2) out vec2 v_uv;
 
-out gl_PerVertex {
-    vec4 gl_Position;
-    float gl_ClipDistance[2];
-};
-
 void main() {
     Vertex v = vertices[gl_VertexIndex];
     ObjectData o = objects[pc.object];
     ViewData view = views[pc.view_base + gl_ViewIndex];
     vec4 clip = view.matrix * (o.model * vec4(v.px, v.py, v.pz, 1.0));
     gl_Position = clip;
-    // Cut what falls right of or below this view's rectangle.
-    gl_ClipDistance[0] = view.edges.x * clip.w - clip.x;
-    gl_ClipDistance[1] = view.edges.y * clip.w - clip.y;
     v_normal = mat3(o.normal) * vec3(v.nx, v.ny, v.nz);
     v_colour = vec3(v.r, v.g, v.b);
     v_uv = vec2(v.u, v.v);

@@ -8,8 +8,7 @@ struct Vertex {
 };
 
 struct ViewData {
-    mat4 matrix;   // head frame -> clip, shrunk to the view's rectangle
-    vec4 edges;    // NDC right and bottom edges of the rectangle
+    mat4 matrix;   // head frame -> clip, folded onto the view's rectangle
     uint plane;
     uint eye;
     uint pad0;

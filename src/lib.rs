@@ -4,5 +4,6 @@ pub mod calibration;
 pub mod cli;
 pub mod gpu;
 pub mod optics;
+pub mod passes;
 pub mod render;
 pub mod scene;

@@ -1,6 +1,8 @@
 //! Command-line interface: one file per command.
 
 pub mod calibration;
+pub mod info;
+pub mod render;
 pub mod weights;
 
 use clap::{Parser, Subcommand};
@@ -24,12 +26,18 @@ pub enum Command {
     /// Calibration files.
     #[command(subcommand)]
     Calibration(calibration::CalibrationCommand),
+    /// Render offscreen: display.png, layers/*.png and timing.json.
+    Render(render::RenderArgs),
+    /// The Vulkan devices, their limits and present-timing extensions.
+    Info,
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Weights(a) => weights::run(&a),
         Command::Calibration(c) => calibration::run(&c),
+        Command::Render(a) => render::run(&a),
+        Command::Info => info::run(),
     }
 }
 

@@ -134,3 +134,24 @@ pub fn write_storage_image(
         .image_info(&infos);
     unsafe { device.raw.update_descriptor_sets(&[write], &[]) };
 }
+
+/// Points `binding` of `set` at a sampled image view with its sampler, in `layout`.
+pub fn write_sampled_image(
+    device: &Device,
+    set: vk::DescriptorSet,
+    binding: u32,
+    view: vk::ImageView,
+    sampler: vk::Sampler,
+    layout: vk::ImageLayout,
+) {
+    let infos = [vk::DescriptorImageInfo::default()
+        .image_view(view)
+        .sampler(sampler)
+        .image_layout(layout)];
+    let write = vk::WriteDescriptorSet::default()
+        .dst_set(set)
+        .dst_binding(binding)
+        .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
+        .image_info(&infos);
+    unsafe { device.raw.update_descriptor_sets(&[write], &[]) };
+}

@@ -72,6 +72,7 @@ impl Device {
                 .raw
                 .get_physical_device_features2(physical.raw, &mut sup)
         };
+        let clip_distance = sup.features.shader_clip_distance == vk::TRUE;
         let features = EnabledFeatures {
             multiview: sup11.multiview == vk::TRUE,
             dynamic_rendering: is_1_3 && sup13.dynamic_rendering == vk::TRUE,
@@ -107,8 +108,14 @@ impl Device {
             .dynamic_rendering(features.dynamic_rendering)
             .synchronization2(features.synchronization2)
             .maintenance4(features.maintenance4);
+        // Clip distances cut each view to its rectangle of the layer (render/layout.rs).
+        if !clip_distance {
+            bail!("{} does not support shaderClipDistance", info.name);
+        }
+        let core = vk::PhysicalDeviceFeatures::default().shader_clip_distance(true);
         let mut create_info = vk::DeviceCreateInfo::default()
             .queue_create_infos(&queue_infos)
+            .enabled_features(&core)
             .enabled_extension_names(&ext_ptrs)
             .push_next(&mut en11);
         if is_1_3 {

@@ -148,6 +148,17 @@ impl Image {
         unsafe { self.device.raw.create_image_view(&info, None) }.context("vkCreateImageView")
     }
 
+    /// A 2D-array view of layers `first..first + count`, owned by the returned value.
+    pub fn range_view(&self, first: u32, count: u32) -> Result<ImageView> {
+        let raw = self.create_view(vk::ImageViewType::TYPE_2D_ARRAY, first, count)?;
+        self.device
+            .set_name(raw, &format!("layers {first}..{}", first + count));
+        Ok(ImageView {
+            raw,
+            device: self.device.clone(),
+        })
+    }
+
     pub fn extent(&self) -> vk::Extent2D {
         vk::Extent2D {
             width: self.desc.width,
@@ -333,5 +344,17 @@ pub fn f16_to_f32(h: u16) -> f32 {
         31 if mant == 0.0 => sign * f32::INFINITY,
         31 => f32::NAN,
         _ => sign * (1.0 + mant / 1024.0) * 2f32.powi(exp - 15),
+    }
+}
+
+/// An extra view of an image, destroyed with this value (drop it before the image).
+pub struct ImageView {
+    pub raw: vk::ImageView,
+    device: Arc<Device>,
+}
+
+impl Drop for ImageView {
+    fn drop(&mut self) {
+        unsafe { self.device.raw.destroy_image_view(self.raw, None) };
     }
 }

@@ -4,6 +4,7 @@
 
 pub mod barrier;
 pub mod buffer;
+pub mod context;
 pub mod descriptor;
 pub mod device;
 pub mod image;
@@ -11,6 +12,7 @@ pub mod instance;
 pub mod physical_device;
 pub mod pipeline;
 pub mod profiler;
+pub mod sampler;
 pub mod shader;
 
 pub use barrier::Access;
@@ -21,6 +23,7 @@ pub use instance::{Instance, InstanceConfig, ValidationCounter};
 pub use physical_device::{DeviceInfo, PhysicalDevice};
 pub use pipeline::{GraphicsDesc, Pipeline, PipelineLayout};
 pub use profiler::Profiler;
+pub use sampler::Sampler;
 pub use shader::{ShaderError, ShaderModule};
 
 /// "1.3.230" from a `vk::make_api_version` value.

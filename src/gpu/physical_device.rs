@@ -15,6 +15,8 @@ pub struct DeviceInfo {
     /// `vk::make_api_version` form; see [`crate::gpu::version_string`].
     pub api_version: u32,
     pub max_multiview_view_count: u32,
+    /// maxViewportDimensions.
+    pub max_viewport: [u32; 2],
     pub max_multiview_instance_index: u32,
     /// Nanoseconds per timestamp tick.
     pub timestamp_period: f32,
@@ -160,6 +162,7 @@ fn query_info(instance: &Instance, raw: vk::PhysicalDevice) -> Result<Option<Dev
         device_type: props.device_type,
         api_version: props.api_version,
         max_multiview_view_count: multiview.max_multiview_view_count,
+        max_viewport: props.limits.max_viewport_dimensions,
         max_multiview_instance_index: multiview.max_multiview_instance_index,
         timestamp_period: props.limits.timestamp_period,
         timestamp_valid_bits: family.timestamp_valid_bits,

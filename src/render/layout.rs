@@ -2,14 +2,19 @@
 //! passes. Pure math, no Vulkan.
 //!
 //! All layers of one image share a size, but each plane's tile has its own, so
-//! every layer is as large as the largest tile and view v draws only into its
-//! top-left `layer_size` rectangle. The shrink to that rectangle is folded into
-//! the view's matrix (an affine map of NDC, linear in clip space) and two clip
-//! distances cut what would spill past its right and bottom edges, so layer
-//! pixels map one to one onto tile pixels with no resampling.
+//! every layer is as large as the largest tile and view v's plane maps onto
+//! its top-left `layer_size` rectangle: layer pixels map one to one onto tile
+//! pixels with no resampling. What a smaller view draws beyond its rectangle
+//! lands in the unused rest of its layer, which no later pass reads.
+//!
+//! The viewport is a guard band several times the layer's size (the scissor
+//! keeps the layer), with the map from NDC folded into each view's matrix (an
+//! affine map of NDC, linear in clip space). Primitives then rarely need
+//! clipping, which matters on lavapipe (Mesa 22.3): there, a primitive that is
+//! clipped in a multiview pass is lost in every view but the first.
 
 use crate::calibration::Calibration;
-use glam::{DMat4, DVec4, Mat4, Vec4};
+use glam::{DMat4, DVec4, Mat4};
 use std::ops::Range;
 
 #[derive(Clone, Debug, PartialEq)]
@@ -20,14 +25,15 @@ pub struct ViewParams {
     pub layer_size: [u32; 2],
     /// Head frame -> clip, shrunk to `layer_size` within the layer.
     pub matrix: Mat4,
-    /// (2 w/W - 1, 2 h/H - 1, 0, 0): the NDC right and bottom edges of the rectangle.
-    pub edges: Vec4,
 }
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct ViewLayout {
     /// Size of every layer: the largest tile's layer size.
     pub extent: [u32; 2],
+    /// The guard-band viewport: offset (negative) and size, pixels.
+    pub viewport_offset: [i32; 2],
+    pub viewport_size: [u32; 2],
     /// Eye-major: view index = eye * planes + plane = layer index.
     pub views: Vec<ViewParams>,
     pub planes: usize,
@@ -36,33 +42,49 @@ pub struct ViewLayout {
 }
 
 impl ViewLayout {
-    pub fn new(cal: &Calibration, max_views: usize) -> Self {
+    /// `max_viewport`: the device's maxViewportDimensions.
+    pub fn new(cal: &Calibration, max_views: usize, max_viewport: [u32; 2]) -> Self {
         let views_cal = cal.views();
         let extent = views_cal.iter().fold([1, 1], |e, v| {
             let s = v.tile.layer_size();
             [e[0].max(s[0]), e[1].max(s[1])]
         });
+        // Up to 4 layer widths of guard band on each side, as the device allows.
+        let guard = |e: u32, max: u32| ((max.saturating_sub(e) / 2) / e.max(1)).min(4) * e;
+        let g = [
+            guard(extent[0], max_viewport[0]),
+            guard(extent[1], max_viewport[1]),
+        ];
+        let viewport_offset = [-(g[0] as i32), -(g[1] as i32)];
+        let viewport_size = [extent[0] + 2 * g[0], extent[1] + 2 * g[1]];
         let views = views_cal
             .iter()
             .map(|v| {
                 let size = v.tile.layer_size();
-                let (ax, ay) = (
-                    size[0] as f64 / extent[0] as f64,
-                    size[1] as f64 / extent[1] as f64,
-                );
-                // x' = ax x + (ax - 1) w, y' = ay y + (ay - 1) w: NDC [-1, 1] -> [-1, 2a - 1].
+                // The plane's NDC [-1, 1] must land on pixels [0, size] of a
+                // viewport at offset o and of size V: x' = a x + b (and y), with
+                // a = size / V, b = (size - 2 o) / V - 1; in clip space
+                // x'_c = a x_c + b w_c.
+                let fold = |i: usize| {
+                    let (sz, o, vs) = (
+                        size[i] as f64,
+                        viewport_offset[i] as f64,
+                        viewport_size[i] as f64,
+                    );
+                    (sz / vs, (sz - 2.0 * o) / vs - 1.0)
+                };
+                let ((ax, bx), (ay, by)) = (fold(0), fold(1));
                 let shrink = DMat4::from_cols(
                     DVec4::new(ax, 0.0, 0.0, 0.0),
                     DVec4::new(0.0, ay, 0.0, 0.0),
                     DVec4::new(0.0, 0.0, 1.0, 0.0),
-                    DVec4::new(ax - 1.0, ay - 1.0, 0.0, 1.0),
+                    DVec4::new(bx, by, 0.0, 1.0),
                 );
                 ViewParams {
                     eye: v.eye,
                     plane: v.plane,
                     layer_size: size,
                     matrix: (shrink * v.frustum.matrix()).as_mat4(),
-                    edges: Vec4::new((2.0 * ax - 1.0) as f32, (2.0 * ay - 1.0) as f32, 0.0, 0.0),
                 }
             })
             .collect::<Vec<_>>();
@@ -73,6 +95,8 @@ impl ViewLayout {
             .collect();
         ViewLayout {
             extent,
+            viewport_offset,
+            viewport_size,
             views,
             planes: cal.planes.len(),
             passes,
@@ -91,24 +115,34 @@ mod tests {
     #[test]
     fn splits_views_over_passes() {
         let cal = Calibration::builtin();
-        let l = ViewLayout::new(&cal, 6);
+        let l = ViewLayout::new(&cal, 6, [16384, 16384]);
         assert_eq!(l.passes, vec![0..6]);
         assert_eq!(l.extent, [1418, 662]);
-        let l = ViewLayout::new(&cal, 4);
+        assert_eq!(l.viewport_size, [9 * 1418, 9 * 662]);
+        let l = ViewLayout::new(&cal, 4, [4096, 4096]);
+        assert_eq!(l.viewport_size, [3 * 1418, 5 * 662]);
         assert_eq!(l.passes, vec![0..4, 4..6]);
     }
 
     #[test]
     fn shrunk_matrix_maps_plane_corners_to_the_rectangle() {
         let cal = Calibration::builtin();
-        let l = ViewLayout::new(&cal, 6);
+        let l = ViewLayout::new(&cal, 6, [16384, 16384]);
         for (v, cv) in l.views.iter().zip(cal.views()) {
-            let p = cv.frustum.rect.lower_right.as_vec3();
-            let c = v.matrix * p.extend(1.0);
-            let (x, y) = (c.x / c.w, c.y / c.w);
-            assert!((x - v.edges.x).abs() < 1e-5 && (y - v.edges.y).abs() < 1e-5);
-            let px = (x + 1.0) / 2.0 * l.extent[0] as f32;
-            assert!((px - v.layer_size[0] as f32).abs() < 0.01);
+            for (p, want) in [
+                (cv.frustum.rect.lower_right, v.layer_size.map(|s| s as f32)),
+                (cv.frustum.rect.upper_left, [0.0; 2]),
+            ] {
+                let c = v.matrix * p.as_vec3().extend(1.0);
+                let (x, y) = (c.x / c.w, c.y / c.w);
+                // Window coordinates through the guard-band viewport.
+                let px = l.viewport_offset[0] as f32 + (x + 1.0) / 2.0 * l.viewport_size[0] as f32;
+                let py = l.viewport_offset[1] as f32 + (y + 1.0) / 2.0 * l.viewport_size[1] as f32;
+                assert!(
+                    (px - want[0]).abs() < 0.01 && (py - want[1]).abs() < 0.01,
+                    "{px}, {py} vs {want:?}"
+                );
+            }
         }
     }
 }

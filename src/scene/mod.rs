@@ -3,6 +3,7 @@
 
 pub mod builtin;
 pub mod mesh;
+pub mod obj;
 
 pub use mesh::{Mesh, Vertex};
 

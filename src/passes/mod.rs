@@ -1,0 +1,27 @@
+//! The GPU passes of a frame. Each owns its shaders, pipelines, descriptor
+//! sets and buffers; the renderer owns the images they share and the barriers
+//! between them.
+
+pub mod copy_pass;
+pub mod filter_params;
+pub mod filter_pass;
+pub mod present_pass;
+pub mod scene_pass;
+
+pub use copy_pass::CopyPass;
+pub use filter_pass::FilterPass;
+pub use present_pass::PresentPass;
+pub use scene_pass::ScenePass;
+
+/// Workgroup side of the compute passes (shaders use local_size 8 x 8).
+pub const GROUP: u32 = 8;
+
+pub fn groups(n: u32) -> u32 {
+    n.div_ceil(GROUP)
+}
+
+/// Plain-old-data as bytes, for buffers and push constants.
+pub fn bytes_of<T: Copy>(v: &T) -> &[u8] {
+    // SAFETY: T is Copy plain data with no padding the GPU cares about; read-only view.
+    unsafe { std::slice::from_raw_parts(v as *const T as *const u8, std::mem::size_of::<T>()) }
+}

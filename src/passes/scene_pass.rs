@@ -1,0 +1,389 @@
+//! Scene pass: every (eye, plane) view in multiview passes of at most
+//! maxMultiviewViewCount views, into a layered linear colour image and a
+//! layered reversed-Z depth image. Optionally applies the depth filter in the
+//! fragment shader ("fused"), which saves the filter pass's memory traffic.
+
+use super::bytes_of;
+use super::filter_params::DepthFilterGpu;
+use crate::gpu::descriptor::{self, DescriptorPool, DescriptorSetLayout};
+use crate::gpu::image::ImageView;
+use crate::gpu::{Buffer, Device, GraphicsDesc, Image, Pipeline, PipelineLayout, ShaderModule};
+use crate::optics::StoredDepthFilter;
+use crate::render::layout::ViewLayout;
+use crate::scene::{Scene, Vertex};
+use anyhow::{Context, Result};
+use ash::vk;
+use glam::{Mat3, Mat4, Vec4};
+use std::collections::BTreeMap;
+use std::ops::Range;
+use std::sync::Arc;
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+struct ViewGpu {
+    matrix: Mat4,
+    plane: u32,
+    eye: u32,
+    pad: [u32; 2],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+struct ObjectGpu {
+    model: Mat4,
+    normal: Mat4,
+    colour_checker: Vec4,
+    unlit: u32,
+    pad: [u32; 3],
+}
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+struct LightingGpu {
+    light_dir: Vec4,
+    light: Vec4,
+    ambient: Vec4,
+}
+
+#[repr(C)]
+#[derive(Clone, Copy)]
+struct Push {
+    object: u32,
+    view_base: u32,
+    fused: u32,
+}
+
+struct Draw {
+    object: u32,
+    first_index: u32,
+    index_count: u32,
+    vertex_offset: i32,
+}
+
+pub struct ScenePass {
+    /// One pipeline per view count (the view mask is pipeline state).
+    pipelines: BTreeMap<u32, Pipeline>,
+    layout: PipelineLayout,
+    _set_layout: DescriptorSetLayout,
+    _pool: DescriptorPool,
+    set: vk::DescriptorSet,
+    _vertices: Buffer,
+    indices: Buffer,
+    _views: Buffer,
+    _objects: Buffer,
+    _lighting: Buffer,
+    _filter: Buffer,
+    draws: Vec<Draw>,
+    passes: Vec<Range<usize>>,
+    colour_views: Vec<ImageView>,
+    depth_views: Vec<ImageView>,
+    extent: vk::Extent2D,
+    viewport: vk::Viewport,
+    fused: bool,
+    device: Arc<Device>,
+}
+
+impl ScenePass {
+    /// `fused`: weight radiance by the depth filter here (`filter` None = weight 1).
+    pub fn new(
+        device: &Arc<Device>,
+        layout: &ViewLayout,
+        scene: &Scene,
+        colour: &Image,
+        depth: &Image,
+        filter: Option<&StoredDepthFilter>,
+        fused: bool,
+    ) -> Result<Self> {
+        // Geometry: every mesh in one vertex and one index buffer.
+        let mut vertices: Vec<Vertex> = Vec::new();
+        let mut indices: Vec<u32> = Vec::new();
+        let mut ranges = Vec::new();
+        for m in &scene.meshes {
+            ranges.push((
+                indices.len() as u32,
+                m.indices.len() as u32,
+                vertices.len() as i32,
+            ));
+            vertices.extend_from_slice(&m.vertices);
+            indices.extend_from_slice(&m.indices);
+        }
+        if vertices.is_empty() || indices.is_empty() {
+            anyhow::bail!("scene '{}' has nothing to draw", scene.name);
+        }
+        let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
+        let vertex_buf =
+            Buffer::device_local_with_data(device, "scene vertices", as_bytes(&vertices), storage)?;
+        let index_buf = Buffer::device_local_with_data(
+            device,
+            "scene indices",
+            as_bytes(&indices),
+            vk::BufferUsageFlags::INDEX_BUFFER,
+        )?;
+        let views: Vec<ViewGpu> = layout
+            .views
+            .iter()
+            .map(|v| ViewGpu {
+                matrix: v.matrix,
+                plane: v.plane as u32,
+                eye: v.eye as u32,
+                pad: [0; 2],
+            })
+            .collect();
+        let objects: Vec<ObjectGpu> = scene
+            .objects
+            .iter()
+            .map(|o| ObjectGpu {
+                model: o.model,
+                normal: Mat4::from_mat3(Mat3::from_mat4(o.model).inverse().transpose()),
+                colour_checker: o.material.colour.extend(o.material.checker),
+                unlit: o.material.unlit as u32,
+                pad: [0; 3],
+            })
+            .collect();
+        let lighting = LightingGpu {
+            light_dir: scene.light_dir.normalize().extend(0.0),
+            light: scene.light.extend(0.0),
+            ambient: scene.ambient.extend(0.0),
+        };
+        let views_buf = Buffer::with_data(device, "scene views", as_bytes(&views), storage)?;
+        let objects_buf = Buffer::with_data(device, "scene objects", as_bytes(&objects), storage)?;
+        let lighting_buf = Buffer::with_data(
+            device,
+            "scene lighting",
+            bytes_of(&lighting),
+            vk::BufferUsageFlags::UNIFORM_BUFFER,
+        )?;
+        let filter_gpu = DepthFilterGpu::new(filter, layout.planes)?;
+        let filter_buf =
+            Buffer::with_data(device, "scene depth filter", bytes_of(&filter_gpu), storage)?;
+
+        let vf = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
+        let sb = vk::DescriptorType::STORAGE_BUFFER;
+        let set_layout = DescriptorSetLayout::new(
+            device,
+            "scene set layout",
+            &[
+                descriptor::binding(0, sb, vf),
+                descriptor::binding(1, sb, vf),
+                descriptor::binding(2, sb, vf),
+                descriptor::binding(3, vk::DescriptorType::UNIFORM_BUFFER, vf),
+                descriptor::binding(4, sb, vf),
+            ],
+        )?;
+        let pool = DescriptorPool::new(
+            device,
+            "scene pool",
+            1,
+            &[
+                vk::DescriptorPoolSize {
+                    ty: sb,
+                    descriptor_count: 4,
+                },
+                vk::DescriptorPoolSize {
+                    ty: vk::DescriptorType::UNIFORM_BUFFER,
+                    descriptor_count: 1,
+                },
+            ],
+        )?;
+        let set = pool.allocate(&set_layout)?;
+        for (binding, buf) in [
+            (0, &vertex_buf),
+            (1, &views_buf),
+            (2, &objects_buf),
+            (4, &filter_buf),
+        ] {
+            descriptor::write_buffer(device, set, binding, sb, buf.raw);
+        }
+        descriptor::write_buffer(
+            device,
+            set,
+            3,
+            vk::DescriptorType::UNIFORM_BUFFER,
+            lighting_buf.raw,
+        );
+
+        let push = [vk::PushConstantRange {
+            stage_flags: vf,
+            offset: 0,
+            size: std::mem::size_of::<Push>() as u32,
+        }];
+        let pipeline_layout =
+            PipelineLayout::new(device, "scene pipeline layout", &[set_layout.raw], &push)?;
+        let vs = ShaderModule::from_registry(device, "scene.vert")?;
+        let fs = ShaderModule::from_registry(device, "scene.frag")?;
+        let mut pipelines = BTreeMap::new();
+        for r in &layout.passes {
+            let count = r.len() as u32;
+            if pipelines.contains_key(&count) {
+                continue;
+            }
+            let p = Pipeline::graphics(
+                device,
+                &format!("scene pipeline ({count} views)"),
+                &pipeline_layout,
+                &GraphicsDesc {
+                    vertex: &vs,
+                    fragment: &fs,
+                    color_formats: &[colour.desc.format],
+                    depth_format: Some(depth.desc.format),
+                    view_mask: (1u32 << count) - 1,
+                    // Reversed Z: nearer is larger.
+                    depth_compare: vk::CompareOp::GREATER,
+                    cull_mode: vk::CullModeFlags::NONE,
+                    topology: vk::PrimitiveTopology::TRIANGLE_LIST,
+                },
+            )?;
+            pipelines.insert(count, p);
+        }
+        let mut colour_views = Vec::new();
+        let mut depth_views = Vec::new();
+        for r in &layout.passes {
+            colour_views.push(colour.range_view(r.start as u32, r.len() as u32)?);
+            depth_views.push(depth.range_view(r.start as u32, r.len() as u32)?);
+        }
+        let draws = scene
+            .objects
+            .iter()
+            .enumerate()
+            .map(|(i, o)| {
+                let (first_index, index_count, vertex_offset) = ranges[o.mesh];
+                Draw {
+                    object: i as u32,
+                    first_index,
+                    index_count,
+                    vertex_offset,
+                }
+            })
+            .collect();
+        Ok(ScenePass {
+            pipelines,
+            layout: pipeline_layout,
+            _set_layout: set_layout,
+            _pool: pool,
+            set,
+            _vertices: vertex_buf,
+            indices: index_buf,
+            _views: views_buf,
+            _objects: objects_buf,
+            _lighting: lighting_buf,
+            _filter: filter_buf,
+            draws,
+            passes: layout.passes.clone(),
+            colour_views,
+            depth_views,
+            extent: vk::Extent2D {
+                width: layout.extent[0],
+                height: layout.extent[1],
+            },
+            viewport: vk::Viewport {
+                x: layout.viewport_offset[0] as f32,
+                y: layout.viewport_offset[1] as f32,
+                width: layout.viewport_size[0] as f32,
+                height: layout.viewport_size[1] as f32,
+                min_depth: 0.0,
+                max_depth: 1.0,
+            },
+            fused,
+            device: device.clone(),
+        })
+    }
+
+    /// Records the multiview passes. Colour must be in ColorAttachmentWrite and
+    /// depth in DepthAttachmentWrite; both are cleared (black, depth 0 = infinity).
+    pub fn record(&self, cmd: vk::CommandBuffer) -> Result<()> {
+        let d = &self.device.raw;
+        for (k, r) in self.passes.iter().enumerate() {
+            let count = r.len() as u32;
+            let colour = [vk::RenderingAttachmentInfo::default()
+                .image_view(self.colour_views[k].raw)
+                .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(vk::AttachmentStoreOp::STORE)
+                .clear_value(vk::ClearValue {
+                    color: vk::ClearColorValue {
+                        float32: [0.0, 0.0, 0.0, 1.0],
+                    },
+                })];
+            let depth = vk::RenderingAttachmentInfo::default()
+                .image_view(self.depth_views[k].raw)
+                .image_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL)
+                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .store_op(vk::AttachmentStoreOp::STORE)
+                .clear_value(vk::ClearValue {
+                    depth_stencil: vk::ClearDepthStencilValue {
+                        depth: 0.0,
+                        stencil: 0,
+                    },
+                });
+            let info = vk::RenderingInfo::default()
+                .render_area(vk::Rect2D {
+                    offset: vk::Offset2D::default(),
+                    extent: self.extent,
+                })
+                .layer_count(1)
+                .view_mask((1u32 << count) - 1)
+                .color_attachments(&colour)
+                .depth_attachment(&depth);
+            let pipeline = self
+                .pipelines
+                .get(&count)
+                .context("no scene pipeline for this view count")?;
+            unsafe {
+                d.cmd_begin_rendering(cmd, &info);
+                d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::GRAPHICS, pipeline.raw);
+                // Guard-band viewport; the scissor keeps the layer.
+                d.cmd_set_viewport(cmd, 0, &[self.viewport]);
+                d.cmd_set_scissor(
+                    cmd,
+                    0,
+                    &[vk::Rect2D {
+                        offset: vk::Offset2D::default(),
+                        extent: self.extent,
+                    }],
+                );
+                d.cmd_bind_descriptor_sets(
+                    cmd,
+                    vk::PipelineBindPoint::GRAPHICS,
+                    self.layout.raw,
+                    0,
+                    &[self.set],
+                    &[],
+                );
+                d.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
+                for draw in &self.draws {
+                    let push = Push {
+                        object: draw.object,
+                        view_base: r.start as u32,
+                        fused: self.fused as u32,
+                    };
+                    d.cmd_push_constants(
+                        cmd,
+                        self.layout.raw,
+                        vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+                        0,
+                        bytes_of(&push),
+                    );
+                    d.cmd_draw_indexed(
+                        cmd,
+                        draw.index_count,
+                        1,
+                        draw.first_index,
+                        draw.vertex_offset,
+                        0,
+                    );
+                }
+                d.cmd_end_rendering(cmd);
+            }
+        }
+        Ok(())
+    }
+}
+
+fn as_bytes<T: Copy>(v: &[T]) -> &[u8] {
+    crate::gpu::buffer::as_bytes(v)
+}
+
+// The std430 layouts the shaders declare.
+const _: () =
+    assert!(std::mem::size_of::<ViewGpu>() == 80 && std::mem::size_of::<ObjectGpu>() == 160);
+const _: () = assert!(std::mem::size_of::<Vertex>() == 44);

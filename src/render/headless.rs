@@ -1,0 +1,157 @@
+//! Offscreen rendering: N frames, then the display image, the layers and the
+//! timings, written all-or-nothing.
+
+use crate::calibration::{Calibration, EYE_NAMES};
+use crate::gpu::context::{ContextOptions, GpuContext};
+use crate::render::output::{check_writable, png_rgb16, png_rgb8, OutputSet};
+use crate::render::present_reference::Layers;
+use crate::render::renderer::{FrameTimes, RenderOptions, Renderer};
+use crate::scene::Scene;
+use anyhow::Result;
+use std::path::Path;
+
+pub struct Rendered {
+    pub device_name: String,
+    pub api_version: String,
+    pub layers: Layers,
+    /// Stored depth, layer-major like `layers`.
+    pub depth: Vec<f32>,
+    /// Monitor image, RGB codes row-major.
+    pub display: Vec<[u16; 3]>,
+    pub layer_sizes: Vec<[u32; 2]>,
+    pub times: Vec<FrameTimes>,
+    pub validation_errors: u32,
+}
+
+/// Renders `frames` frames (at least one) and reads the last one back.
+pub fn render(
+    cal: &Calibration,
+    scene: &Scene,
+    options: RenderOptions,
+    frames: usize,
+    context: &ContextOptions,
+) -> Result<Rendered> {
+    let ctx = GpuContext::new(context)?;
+    let rendered = {
+        let mut r = Renderer::new(&ctx.device, cal, scene, options)?;
+        let mut times = Vec::new();
+        for _ in 0..frames.max(1) {
+            times.push(r.frame()?);
+        }
+        Rendered {
+            device_name: ctx.device.info().name.clone(),
+            api_version: crate::gpu::version_string(ctx.device.info().api_version),
+            layers: r.read_layers()?,
+            depth: r.read_depth()?,
+            display: r.read_display()?,
+            layer_sizes: r.layout.views.iter().map(|v| v.layer_size).collect(),
+            times,
+            validation_errors: 0,
+        }
+    };
+    ctx.check_validation()?;
+    Ok(Rendered {
+        validation_errors: ctx.validation.errors(),
+        ..rendered
+    })
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    if v.is_empty() {
+        return 0.0;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// `display.png`, `layers/<eye>-<plane>.png` (linear, 16-bit) and `timing.json`.
+pub fn write_outputs(
+    out: &Path,
+    cal: &Calibration,
+    scene: &Scene,
+    options: &RenderOptions,
+    r: &Rendered,
+) -> Result<()> {
+    let mut set = OutputSet::new(out)?;
+    let (w, h) = (cal.monitor.width_px, cal.monitor.height_px);
+    let png = if cal.monitor.bits_per_channel <= 8 {
+        let rgb: Vec<u8> = r
+            .display
+            .iter()
+            .flat_map(|p| p.map(|c| c.min(255) as u8))
+            .collect();
+        png_rgb8(w, h, &rgb)?
+    } else {
+        // 16-bit PNG holding the codes scaled to the full range.
+        let max = ((1u32 << cal.monitor.bits_per_channel) - 1) as f64;
+        let rgb: Vec<u16> = r
+            .display
+            .iter()
+            .flat_map(|p| p.map(|c| (c as f64 / max * 65535.0).round() as u16))
+            .collect();
+        png_rgb16(w, h, &rgb)?
+    };
+    set.add("display.png", png);
+    let planes = cal.planes.len();
+    for (l, size) in r.layer_sizes.iter().enumerate() {
+        let mut rgb = Vec::with_capacity((size[0] * size[1] * 3) as usize);
+        for y in 0..size[1] {
+            for x in 0..size[0] {
+                let t = r.layers.get(l, x, y);
+                rgb.extend(
+                    t[..3]
+                        .iter()
+                        .map(|&v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16),
+                );
+            }
+        }
+        let name = format!(
+            "layers/{}-{}.png",
+            EYE_NAMES[l / planes],
+            cal.planes[l % planes].name
+        );
+        set.add(&name, png_rgb16(size[0], size[1], &rgb)?);
+    }
+    let col = |f: fn(&FrameTimes) -> f64| r.times.iter().map(f).collect::<Vec<f64>>();
+    let timing = serde_json::json!({
+        "device": r.device_name,
+        "api_version": r.api_version,
+        "calibration": cal.origin,
+        "scene": scene.name,
+        "filter": options.filter.map(|f| f.name()).unwrap_or("none"),
+        "placement": options.placement,
+        "frames": r.times.len(),
+        "note": "GPU times from timestamp queries around each pass; CPU time is record + submit + wait per frame. The first frame includes shader JIT compilation.",
+        "median_ms": {
+            "scene": median(col(|t| t.scene_ms)),
+            "filter": median(col(|t| t.filter_ms)),
+            "present": median(col(|t| t.present_ms)),
+            "gpu": median(col(|t| t.gpu_ms)),
+            "cpu": median(col(|t| t.cpu_ms)),
+        },
+        "per_frame": r.times,
+    });
+    set.add("timing.json", serde_json::to_vec_pretty(&timing)?);
+    set.commit()
+}
+
+/// The whole `dioptra render` job; the output folder is checked first so a
+/// bad path fails before any GPU work.
+pub fn render_to_dir(
+    out: &Path,
+    cal: &Calibration,
+    scene: &Scene,
+    options: RenderOptions,
+    frames: usize,
+    context: &ContextOptions,
+) -> Result<Rendered> {
+    check_writable(out)?;
+    let r = render(cal, scene, options, frames, context)?;
+    write_outputs(out, cal, scene, &options, &r)?;
+    Ok(r)
+}
