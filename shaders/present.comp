@@ -87,7 +87,11 @@ void main() {
     }
     ivec2 m = pc.origin + t;
     precise vec3 local = vec3(vec2(t) + 0.5, 1.0);
-    precise vec3 h = vec3(dot(pc.hinv0.xyz, local), dot(pc.hinv1.xyz, local), dot(pc.hinv2.xyz, local));
+    // Spelled out, not dot(): the CPU reference adds the terms in this order.
+    precise vec3 h = vec3(
+        (pc.hinv0.x * local.x + pc.hinv0.y * local.y) + pc.hinv0.z * local.z,
+        (pc.hinv1.x * local.x + pc.hinv1.y * local.y) + pc.hinv1.z * local.z,
+        (pc.hinv2.x * local.x + pc.hinv2.y * local.y) + pc.hinv2.z * local.z);
     vec2 p = ideal_to_layer(h.xy / h.z);
     vec4 c = vec4(0.0);
     vec2 wh = vec2(pc.layer_size);

@@ -9,23 +9,21 @@ use glam::{Mat4, Quat, Vec3};
 /// the field both eyes see (about +-2 cm at 0.3 m, +-5 cm at 0.6 m).
 pub fn default_scene() -> Scene {
     let mut s = Scene::new("builtin:default");
-    let quad = s.add_mesh(Mesh::quad());
     let cube = s.add_mesh(Mesh::cube());
     let sphere = s.add_mesh(Mesh::sphere(32, 16));
 
-    // The ramp: 24 cm wide, its left edge at 0.28 m, its right edge at 0.62 m.
-    let (near, far, width) = (0.28f32, 0.62f32, 0.24f32);
+    // The ramp: 24 cm wide, its left edge at 0.28 m, its right edge at 0.62 m;
+    // 1 cm checker squares.
+    let (near, far, width, height) = (0.28f32, 0.62f32, 0.24f32, 0.06f32);
     let yaw = ((far - near) / width).atan();
-    let span = width / yaw.cos();
-    let ramp = Mat4::from_translation(Vec3::new(0.0, -0.018, -(near + far) / 2.0))
-        * Mat4::from_rotation_y(yaw)
-        * Mat4::from_scale(Vec3::new(span, 0.06, 1.0));
+    let ramp = s.add_mesh(Mesh::rectangle(width / yaw.cos(), height));
     s.add(
-        quad,
         ramp,
+        Mat4::from_translation(Vec3::new(0.0, -0.018, -(near + far) / 2.0))
+            * Mat4::from_rotation_y(yaw),
         Material {
             colour: Vec3::new(0.9, 0.85, 0.7),
-            checker: 24.0,
+            checker: 100.0,
             unlit: false,
         },
     );
@@ -49,14 +47,14 @@ pub fn default_scene() -> Scene {
         ),
         Material::plain(Vec3::new(0.2, 0.45, 0.9)),
     );
-    // Backdrop at 0.9 m (1.1 D, beyond the far plane).
+    // Backdrop at 0.9 m (1.1 D, beyond the far plane), 3 cm squares.
+    let backdrop = s.add_mesh(Mesh::rectangle(0.6, 0.3));
     s.add(
-        quad,
-        Mat4::from_translation(Vec3::new(0.0, 0.0, -0.9))
-            * Mat4::from_scale(Vec3::new(0.6, 0.3, 1.0)),
+        backdrop,
+        Mat4::from_translation(Vec3::new(0.0, 0.0, -0.9)),
         Material {
             colour: Vec3::new(0.35, 0.4, 0.35),
-            checker: 12.0,
+            checker: 33.3,
             unlit: false,
         },
     );

@@ -24,12 +24,16 @@ impl Mesh {
     }
 
     fn push_quad(&mut self, corners: [Vec3; 4], normal: Vec3) {
+        self.push_quad_uv(corners, normal, Vec2::ONE);
+    }
+
+    fn push_quad_uv(&mut self, corners: [Vec3; 4], normal: Vec3, uv_max: Vec2) {
         let base = self.vertices.len() as u32;
         let uvs = [
             Vec2::new(0.0, 0.0),
-            Vec2::new(1.0, 0.0),
-            Vec2::new(1.0, 1.0),
-            Vec2::new(0.0, 1.0),
+            Vec2::new(uv_max.x, 0.0),
+            uv_max,
+            Vec2::new(0.0, uv_max.y),
         ];
         for (p, uv) in corners.iter().zip(uvs) {
             self.vertices.push(Vertex {
@@ -55,6 +59,24 @@ impl Mesh {
                 Vec3::new(-0.5, 0.5, 0.0),
             ],
             Vec3::Z,
+        );
+        m
+    }
+
+    /// A `width` x `height` rectangle (m) in the xy plane, centred, facing +z,
+    /// with uv in metres so that checker squares are square in the world.
+    pub fn rectangle(width: f32, height: f32) -> Mesh {
+        let (w, h) = (width / 2.0, height / 2.0);
+        let mut m = Mesh::default();
+        m.push_quad_uv(
+            [
+                Vec3::new(-w, -h, 0.0),
+                Vec3::new(w, -h, 0.0),
+                Vec3::new(w, h, 0.0),
+                Vec3::new(-w, h, 0.0),
+            ],
+            Vec3::Z,
+            Vec2::new(width, height),
         );
         m
     }
