@@ -1,5 +1,6 @@
 //! Dioptra: a renderer for multi-focal-plane stereo displays (Akeley 2004).
 
+pub mod bench;
 pub mod calibration;
 pub mod cli;
 pub mod gpu;

@@ -1,5 +1,6 @@
 //! Command-line interface: one file per command.
 
+pub mod bench;
 pub mod calibration;
 pub mod info;
 pub mod render;
@@ -30,6 +31,9 @@ pub enum Command {
     Render(render::RenderArgs),
     /// The Vulkan devices, their limits and present-timing extensions.
     Info,
+    /// Benchmarks (validation off).
+    #[command(subcommand)]
+    Bench(bench::BenchCommand),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -38,6 +42,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Calibration(c) => calibration::run(&c),
         Command::Render(a) => render::run(&a),
         Command::Info => info::run(),
+        Command::Bench(c) => bench::run(&c),
     }
 }
 

@@ -58,8 +58,9 @@ impl Access {
                 A::SHADER_STORAGE_WRITE | A::SHADER_STORAGE_READ,
                 L::GENERAL,
             ),
-            Access::TransferRead => (S::COPY, A::TRANSFER_READ, L::TRANSFER_SRC_OPTIMAL),
-            Access::TransferWrite => (S::COPY, A::TRANSFER_WRITE, L::TRANSFER_DST_OPTIMAL),
+            // ALL_TRANSFER: copies, clears and blits alike.
+            Access::TransferRead => (S::ALL_TRANSFER, A::TRANSFER_READ, L::TRANSFER_SRC_OPTIMAL),
+            Access::TransferWrite => (S::ALL_TRANSFER, A::TRANSFER_WRITE, L::TRANSFER_DST_OPTIMAL),
             // The present's own semaphore wait provides the dependency.
             Access::Present => (S::NONE, A::NONE, L::PRESENT_SRC_KHR),
         }

@@ -25,8 +25,9 @@ impl CopyPass {
             Image::new(
                 device,
                 name,
+                // SAMPLED only so that the image may have views; nothing samples it.
                 ImageDesc {
-                    usage: vk::ImageUsageFlags::TRANSFER_DST,
+                    usage: vk::ImageUsageFlags::TRANSFER_DST | vk::ImageUsageFlags::SAMPLED,
                     ..src.desc
                 },
             )

@@ -1,0 +1,4 @@
+//! Benchmarks: `dioptra bench ...`.
+
+pub mod filter;
+pub mod plot;
