@@ -14,6 +14,10 @@ layout(local_size_x = 8, local_size_y = 8) in;
 layout(set = 0, binding = 0) uniform sampler2DArray layers;
 layout(set = 0, binding = 1, OUTPUT_FORMAT) uniform writeonly image2D display;
 layout(std430, set = 0, binding = 2) readonly buffer Transfer { float lut[]; };
+// Where to start looking for y's code: for bucket k = floor(sqrt(y) * K), a
+// code at or below the answer (sqrt spreads the dark codes over many buckets).
+layout(std430, set = 0, binding = 3) readonly buffer TransferIndex { uint lut_index[]; };
+#define INDEX_BUCKETS 1024u
 
 layout(push_constant) uniform Push {
     vec4 hinv0;          // rows of the inverse homography (xyz)
@@ -58,26 +62,26 @@ vec4 fetch(ivec2 p) {
     return texelFetch(layers, ivec3(p, pc.layer), 0);
 }
 
-// Last code c with lut[c] <= y, then the nearer code in luminance or the
-// dithered choice between c and c + 1.
+// Last code c with lut[c] <= y (the same code the reference's binary search
+// finds), then the nearer code in luminance or the dithered choice between c
+// and c + 1.
 uint encode(float y, float threshold) {
     y = y > 0.0 ? min(y, 1.0) : 0.0;
-    uint top = pc.lut_base + pc.max_code;
-    if (lut[top] <= y) {
+    uint plane = pc.lut_base / (pc.max_code + 1u);
+    uint k = min(uint(sqrt(y) * float(INDEX_BUCKETS)), INDEX_BUCKETS);
+    uint c = lut_index[plane * (INDEX_BUCKETS + 1u) + k];
+    // The scans make the result exact whatever sqrt's rounding did.
+    while (c > 0u && lut[pc.lut_base + c] > y) c--;
+    while (c < pc.max_code && lut[pc.lut_base + c + 1u] <= y) c++;
+    if (c >= pc.max_code) {
         return pc.max_code;
     }
-    uint lo = 0u;
-    uint hi = pc.max_code;
-    while (hi - lo > 1u) {
-        uint mid = (lo + hi) / 2u;
-        if (lut[pc.lut_base + mid] <= y) lo = mid; else hi = mid;
-    }
-    float g0 = lut[pc.lut_base + lo];
-    float g1 = lut[pc.lut_base + lo + 1u];
+    float g0 = lut[pc.lut_base + c];
+    float g1 = lut[pc.lut_base + c + 1u];
     precise float excess = y - g0;
     precise float step = g1 - g0;
     bool up = pc.dither != 0u ? excess > threshold * step : excess >= 0.5 * step;
-    return lo + (up ? 1u : 0u);
+    return c + (up ? 1u : 0u);
 }
 
 void main() {

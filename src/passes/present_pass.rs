@@ -15,6 +15,22 @@ use anyhow::Result;
 use ash::vk;
 use std::sync::Arc;
 
+/// Buckets of the transfer index (shaders/present.comp INDEX_BUCKETS).
+pub const INDEX_BUCKETS: usize = 1024;
+
+/// For each plane and bucket k, the last code whose luminance is at most
+/// (k / K)^2: where the shader starts its short scan for a luminance's code.
+pub fn transfer_index(lut: &[f32], codes: usize) -> Vec<u32> {
+    let mut out = Vec::with_capacity(lut.len() / codes * (INDEX_BUCKETS + 1));
+    for table in lut.chunks_exact(codes) {
+        for k in 0..=INDEX_BUCKETS {
+            let y = ((k as f64 / INDEX_BUCKETS as f64).powi(2)) as f32;
+            out.push((table.partition_point(|&g| g <= y).max(1) - 1) as u32);
+        }
+    }
+    out
+}
+
 pub struct PresentPass {
     pipeline: Pipeline,
     layout: PipelineLayout,
@@ -22,6 +38,7 @@ pub struct PresentPass {
     _pool: DescriptorPool,
     set: vk::DescriptorSet,
     _lut: Buffer,
+    _index: Buffer,
     _sampler: Sampler,
     tiles: Vec<TileParams>,
     device: Arc<Device>,
@@ -44,6 +61,14 @@ impl PresentPass {
             crate::gpu::buffer::as_bytes(&lut),
             vk::BufferUsageFlags::STORAGE_BUFFER,
         )?;
+        let codes = (1usize << cal.monitor.bits_per_channel) as usize;
+        let index = transfer_index(&lut, codes);
+        let index_buf = Buffer::with_data(
+            device,
+            "transfer index",
+            crate::gpu::buffer::as_bytes(&index),
+            vk::BufferUsageFlags::STORAGE_BUFFER,
+        )?;
         let set_layout = DescriptorSetLayout::new(
             device,
             "present set layout",
@@ -51,6 +76,7 @@ impl PresentPass {
                 descriptor::binding(0, vk::DescriptorType::COMBINED_IMAGE_SAMPLER, cs),
                 descriptor::binding(1, vk::DescriptorType::STORAGE_IMAGE, cs),
                 descriptor::binding(2, vk::DescriptorType::STORAGE_BUFFER, cs),
+                descriptor::binding(3, vk::DescriptorType::STORAGE_BUFFER, cs),
             ],
         )?;
         let pool = DescriptorPool::new(
@@ -68,7 +94,7 @@ impl PresentPass {
                 },
                 vk::DescriptorPoolSize {
                     ty: vk::DescriptorType::STORAGE_BUFFER,
-                    descriptor_count: 1,
+                    descriptor_count: 2,
                 },
             ],
         )?;
@@ -96,6 +122,13 @@ impl PresentPass {
             vk::DescriptorType::STORAGE_BUFFER,
             lut_buf.raw,
         );
+        descriptor::write_buffer(
+            device,
+            set,
+            3,
+            vk::DescriptorType::STORAGE_BUFFER,
+            index_buf.raw,
+        );
         let push = [vk::PushConstantRange {
             stage_flags: cs,
             offset: 0,
@@ -118,6 +151,7 @@ impl PresentPass {
             _pool: pool,
             set,
             _lut: lut_buf,
+            _index: index_buf,
             _sampler: sampler,
             tiles,
             device: device.clone(),

@@ -120,7 +120,8 @@ mod tests {
         assert_eq!(l.extent, [1418, 662]);
         assert_eq!(l.viewport_size, [9 * 1418, 9 * 662]);
         let l = ViewLayout::new(&cal, 4, [4096, 4096]);
-        assert_eq!(l.viewport_size, [3 * 1418, 5 * 662]);
+        // 4096 leaves no room for a horizontal guard band of whole layer widths.
+        assert_eq!(l.viewport_size, [1418, 5 * 662]);
         assert_eq!(l.passes, vec![0..4, 4..6]);
     }
 

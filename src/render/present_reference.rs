@@ -423,7 +423,7 @@ mod tests {
     }
 
     fn layers_for(cal: &Calibration, value: [f32; 4]) -> Layers {
-        let layout = ViewLayout::new(cal, 6);
+        let layout = ViewLayout::new(cal, 6, [16384, 16384]);
         Layers::filled(layout.extent, layout.layers(), value)
     }
 
@@ -595,7 +595,7 @@ mod tests {
     /// A bright texel at layer pixel (u, v) lands, in every tile, where the
     /// f64 geometry puts the texel's centre.
     fn check_point_mapping(cal: &Calibration) {
-        let layout = ViewLayout::new(cal, 6);
+        let layout = ViewLayout::new(cal, 6, [16384, 16384]);
         let mut layers = Layers::filled(layout.extent, layout.layers(), [0.0; 4]);
         let mut expected = Vec::new();
         for (i, view) in cal.views().iter().enumerate() {
@@ -709,7 +709,7 @@ mod tests {
         // No warp: every monitor pixel shows exactly one layer texel, undithered
         // codes equal to the encoder's f64 choice.
         let cal = Calibration::builtin();
-        let layout = ViewLayout::new(&cal, 6);
+        let layout = ViewLayout::new(&cal, 6, [16384, 16384]);
         let mut layers = Layers::filled(layout.extent, layout.layers(), [0.0; 4]);
         for l in 0..layers.count {
             for y in 0..layers.extent[1] {
