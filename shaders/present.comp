@@ -27,7 +27,7 @@ layout(push_constant) uniform Push {
     ivec2 size;          // tile size
     ivec2 layer_size;    // the layer's rectangle
     uint layer;
-    uint orient;         // bit 0 flip x, bit 1 flip y, bits 2-3 quarter turns
+    uint orient;         // bit 0 flip x, bit 1 flip y, bits 2-3 quarter turns, bit 4 no warp
     float gain_ratio;    // G_ref / G_plane
     uint lut_base;       // first LUT entry of this plane
     uint max_code;
@@ -91,12 +91,19 @@ void main() {
     }
     ivec2 m = pc.origin + t;
     precise vec3 local = vec3(vec2(t) + 0.5, 1.0);
-    // Spelled out, not dot(): the CPU reference adds the terms in this order.
-    precise vec3 h = vec3(
-        (pc.hinv0.x * local.x + pc.hinv0.y * local.y) + pc.hinv0.z * local.z,
-        (pc.hinv1.x * local.x + pc.hinv1.y * local.y) + pc.hinv1.z * local.z,
-        (pc.hinv2.x * local.x + pc.hinv2.y * local.y) + pc.hinv2.z * local.z);
-    vec2 p = ideal_to_layer(h.xy / h.z);
+    vec2 ideal;
+    if ((pc.orient & 16u) != 0u) {
+        // No warp: tile pixel centres are texel centres (exact in f32).
+        ideal = local.xy;
+    } else {
+        // Spelled out, not dot(): the CPU reference adds the terms in this order.
+        precise vec3 h = vec3(
+            (pc.hinv0.x * local.x + pc.hinv0.y * local.y) + pc.hinv0.z * local.z,
+            (pc.hinv1.x * local.x + pc.hinv1.y * local.y) + pc.hinv1.z * local.z,
+            (pc.hinv2.x * local.x + pc.hinv2.y * local.y) + pc.hinv2.z * local.z);
+        ideal = h.xy / h.z;
+    }
+    vec2 p = ideal_to_layer(ideal);
     vec4 c = vec4(0.0);
     vec2 wh = vec2(pc.layer_size);
     if (p.x >= 0.0 && p.y >= 0.0 && p.x <= wh.x && p.y <= wh.y) {
@@ -104,10 +111,15 @@ void main() {
         vec2 i0 = floor(s);
         precise vec2 f = s - i0;
         ivec2 a = clamp(ivec2(i0), ivec2(0), pc.layer_size - 1);
-        ivec2 b = clamp(ivec2(i0) + 1, ivec2(0), pc.layer_size - 1);
-        precise vec4 top = fetch(a) * (1.0 - f.x) + fetch(ivec2(b.x, a.y)) * f.x;
-        precise vec4 bottom = fetch(ivec2(a.x, b.y)) * (1.0 - f.x) + fetch(b) * f.x;
-        c = top * (1.0 - f.y) + bottom * f.y;
+        if (f.x == 0.0 && f.y == 0.0) {
+            // What the bilinear sum below gives when both weights are 0.
+            c = fetch(a);
+        } else {
+            ivec2 b = clamp(ivec2(i0) + 1, ivec2(0), pc.layer_size - 1);
+            precise vec4 top = fetch(a) * (1.0 - f.x) + fetch(ivec2(b.x, a.y)) * f.x;
+            precise vec4 bottom = fetch(ivec2(a.x, b.y)) * (1.0 - f.x) + fetch(b) * f.x;
+            c = top * (1.0 - f.y) + bottom * f.y;
+        }
     }
     float threshold = (float(BAYER8[(m.y & 7) * 8 + (m.x & 7)]) + 0.5) / 64.0;
     precise vec3 y = c.rgb * pc.gain_ratio;

@@ -79,7 +79,7 @@ fn draw(
     report: &BenchReport,
     text: bool,
     rgb: &mut [u8],
-) -> Result<(), Box<dyn std::error::Error + Send + Sync + 'static>> {
+) -> Result<(), Box<dyn std::error::Error>> {
     let root = BitMapBackend::with_buffer(rgb, SIZE_PX).into_drawing_area();
     root.fill(&WHITE)?;
     let max_planes = report.rows.iter().map(|r| r.planes).max().unwrap_or(1);
@@ -109,10 +109,11 @@ fn draw(
         builder.x_label_area_size(10).y_label_area_size(10);
     }
     let mut chart = builder.build_cartesian_2d(x_range, 0.0..y_max)?;
+    let whole = |x: &f64| format!("{x:.0}");
     {
         let mut mesh = chart.configure_mesh();
         mesh.x_labels(max_planes)
-            .x_label_formatter(&|x| format!("{x:.0}"))
+            .x_label_formatter(&whole)
             .light_line_style(RGBColor(235, 235, 235));
         if text {
             mesh.x_desc("planes per eye")
@@ -147,18 +148,12 @@ fn draw(
             if text {
                 let dashed = filter == FilterKind::Box;
                 series.label(label).legend(move |(x, y)| {
-                    let segs: Vec<(i32, i32)> = if dashed {
-                        vec![(x, x + 7), (x + 13, x + 20)]
-                    } else {
-                        vec![(x, x + 20)]
-                    };
-                    EmptyElement::at((0, 0))
-                        + PathElement::new(
-                            segs.iter()
-                                .flat_map(|&(a, b)| [(a, y), (b, y)])
-                                .collect::<Vec<_>>(),
-                            colour.stroke_width(2),
-                        )
+                    // Two segments: a gap between them for box (dashed).
+                    let gap_end = if dashed { 13 } else { 7 };
+                    let style = colour.stroke_width(2);
+                    EmptyElement::at((x, y))
+                        + PathElement::new(vec![(0, 0), (7, 0)], style)
+                        + PathElement::new(vec![(gap_end, 0), (20, 0)], style)
                 });
             }
             // Points: filled for tent, hollow for box.

@@ -113,6 +113,9 @@ impl Layers {
 pub const ORIENT_FLIP_X: u32 = 1;
 pub const ORIENT_FLIP_Y: u32 = 2;
 pub const ORIENT_TURNS_SHIFT: u32 = 2;
+/// The tile has no alignment warp: tile pixel centres land exactly on texel
+/// centres, so the bilinear weights are exactly 0 and one texel is read.
+pub const ORIENT_NO_WARP: u32 = 16;
 
 /// One tile's constants exactly as the present pass's push constants hold
 /// them: `#[repr(C)]` with the shader's std430 offsets (96 bytes, no padding).
@@ -211,6 +214,7 @@ pub fn tile_params(cal: &Calibration) -> Vec<TileParams> {
             };
             let orient = ((tile.flip_x as u32) * ORIENT_FLIP_X)
                 | ((tile.flip_y as u32) * ORIENT_FLIP_Y)
+                | ((tile.warp.is_identity() as u32) * ORIENT_NO_WARP)
                 | (((tile.rotation.0 as u32) & 3) << ORIENT_TURNS_SHIFT);
             let ls = tile.layer_size();
             let p = &cal.planes[plane];
@@ -257,6 +261,9 @@ fn ideal_to_layer(tp: &TileParams, q: [f32; 2]) -> [f32; 2] {
 /// Layer coordinates sampled by tile-local pixel t.
 pub fn layer_point(tp: &TileParams, t: [u32; 2]) -> [f32; 2] {
     let local = [t[0] as f32 + 0.5, t[1] as f32 + 0.5, 1.0];
+    if tp.orient & ORIENT_NO_WARP != 0 {
+        return ideal_to_layer(tp, [local[0], local[1]]);
+    }
     let h = [
         dot3(&tp.hinv[0], local),
         dot3(&tp.hinv[1], local),
@@ -445,7 +452,8 @@ mod tests {
             assert_eq!(tp.max_code, 255);
             assert_eq!(tp.orient & 1 != 0, t.flip_x);
             assert_eq!(tp.orient & 2 != 0, t.flip_y);
-            assert_eq!((tp.orient >> 2) as u8, t.rotation.0);
+            assert_eq!(((tp.orient >> 2) & 3) as u8, t.rotation.0);
+            assert_eq!(tp.orient & ORIENT_NO_WARP != 0, t.warp.is_identity());
             assert_eq!(tp.layer_size, t.layer_size().map(|v| v as i32));
             // The f32 path agrees with the f64 geometry.
             for t_px in [[0, 0], [17, 5], [t.size[0] - 1, t.size[1] - 1]] {

@@ -1,0 +1,365 @@
+//! Optical transfer functions of the eye and the apparent focal distance of a
+//! multi-plane display (DESIGN.md section 4).
+//!
+//! - Geometric defocus: a uniform disc of angular diameter beta = A |dD| radians
+//!   (A the pupil diameter in metres, dD in diopters) has the OTF
+//!   T(nu) = 2 J1(pi beta nu) / (pi beta nu), nu in cycles per radian. It goes
+//!   negative (contrast reversal) past the first zero at pi beta nu = 3.8317.
+//! - Diffraction of a circular pupil: M(s) = (2/pi)(acos s - s sqrt(1 - s^2)),
+//!   s = nu / nu_c, nu_c = A / lambda. Applied, as in the design notes, as a
+//!   factor common to every plane: it scales the contrast but cannot move the
+//!   apparent focus.
+//! - A stack: OTF_sum(nu; D_a) = sum_i w_i T(nu; D_i - D_a). The apparent focal
+//!   distance is the D_a that maximises |OTF_sum|.
+//!
+//! Near focus T is 1 - O(x^2), so |OTF_sum| is computed as W - deficit with
+//! deficit = sum_i w_i (1 - T_i) evaluated without cancellation: the maximum
+//! stays resolvable for pupils down to 1e-9 m and beyond. At exactly zero
+//! blur everywhere (pupil or frequency 0) the curve is flat; the apparent focus
+//! is then defined as its limit, the weight-averaged plane distance.
+
+use super::bessel::{jinc, one_minus_jinc};
+use crate::optics::{FilterError, FilterKind, PlaneStack};
+use std::f64::consts::PI;
+
+/// Cycles per radian from cycles per degree (x 180/pi).
+pub fn cpd_to_cycles_per_radian(cpd: f64) -> f64 {
+    cpd * 180.0 / PI
+}
+
+/// Mean photopic wavelength (m).
+pub const DEFAULT_WAVELENGTH_M: f64 = 555e-9;
+
+/// The eye: pupil, frequency and optional diffraction.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Eye {
+    /// Pupil diameter (m), >= 0.
+    pub pupil_m: f64,
+    /// Spatial frequency (cycles per degree), >= 0.
+    pub cpd: f64,
+    /// Multiply by the diffraction-limited MTF of the pupil.
+    pub diffraction: bool,
+    pub wavelength_m: f64,
+}
+
+impl Eye {
+    pub fn new(pupil_mm: f64, cpd: f64) -> Self {
+        Eye {
+            pupil_m: pupil_mm * 1e-3,
+            cpd,
+            diffraction: false,
+            wavelength_m: DEFAULT_WAVELENGTH_M,
+        }
+    }
+
+    pub fn with_diffraction(mut self, on: bool) -> Self {
+        self.diffraction = on;
+        self
+    }
+
+    /// x = pi beta nu for a defocus of `dd` diopters.
+    pub fn defocus_argument(&self, dd: f64) -> f64 {
+        PI * self.pupil_m * dd.abs() * cpd_to_cycles_per_radian(self.cpd)
+    }
+
+    /// Geometric defocus OTF for a defocus of `dd` diopters.
+    pub fn defocus_otf(&self, dd: f64) -> f64 {
+        jinc(self.defocus_argument(dd))
+    }
+
+    /// Diffraction MTF factor (1 when diffraction is off).
+    pub fn diffraction_factor(&self) -> f64 {
+        if !self.diffraction {
+            return 1.0;
+        }
+        let nu_c = self.pupil_m / self.wavelength_m;
+        diffraction_mtf(cpd_to_cycles_per_radian(self.cpd), nu_c)
+    }
+
+    fn check(&self) -> Result<(), SimError> {
+        let ok = |v: f64| v.is_finite() && v >= 0.0;
+        if !ok(self.pupil_m) {
+            return Err(SimError::Invalid(format!(
+                "pupil must be finite and >= 0, got {} mm",
+                self.pupil_m * 1e3
+            )));
+        }
+        if !ok(self.cpd) {
+            return Err(SimError::Invalid(format!(
+                "spatial frequency must be finite and >= 0, got {} cpd",
+                self.cpd
+            )));
+        }
+        if !(self.wavelength_m.is_finite() && self.wavelength_m > 0.0) {
+            return Err(SimError::Invalid(format!(
+                "wavelength must be > 0, got {} m",
+                self.wavelength_m
+            )));
+        }
+        Ok(())
+    }
+}
+
+/// Diffraction-limited MTF of a circular pupil at `nu` with cutoff `nu_c`
+/// (same units). 1 at nu = 0, 0 at and beyond the cutoff; a zero cutoff gives
+/// 0 for every nu > 0.
+pub fn diffraction_mtf(nu: f64, nu_c: f64) -> f64 {
+    if nu <= 0.0 {
+        return 1.0;
+    }
+    if !(nu_c > 0.0) {
+        return 0.0;
+    }
+    let s = nu / nu_c;
+    if s >= 1.0 {
+        return 0.0;
+    }
+    (2.0 / PI) * (s.acos() - s * (1.0 - s * s).sqrt())
+}
+
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum SimError {
+    #[error("{0}")]
+    Invalid(String),
+    #[error(transparent)]
+    Filter(#[from] FilterError),
+}
+
+/// Planes (near to far) with the weights one depth-filtered point puts on them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WeightedPlanes {
+    pub diopters: Vec<f64>,
+    pub weights: Vec<f64>,
+}
+
+impl WeightedPlanes {
+    /// The weights `kind` gives a point at `target_d` diopters.
+    pub fn filtered(stack: &PlaneStack, kind: FilterKind, target_d: f64) -> Result<Self, SimError> {
+        let w = stack.weights(kind, target_d)?;
+        Ok(WeightedPlanes {
+            diopters: stack.diopters().to_vec(),
+            weights: w.to_vec(),
+        })
+    }
+
+    fn total(&self) -> f64 {
+        self.weights.iter().sum()
+    }
+}
+
+/// One accommodation state's response.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct Response {
+    pub accommodation_d: f64,
+    /// OTF_sum, signed (negative: contrast reversal), diffraction included if asked.
+    pub otf: f64,
+    /// |OTF_sum|.
+    pub contrast: f64,
+}
+
+/// OTF_sum(nu; D_a) without diffraction, and the score |OTF_sum| - W computed
+/// without cancellation (W = sum of weights).
+fn evaluate(eye: &Eye, planes: &WeightedPlanes, da: f64) -> (f64, f64) {
+    let total = planes.total();
+    let mut deficit = 0.0;
+    for (&d, &w) in planes.diopters.iter().zip(&planes.weights) {
+        if w != 0.0 {
+            deficit += w * one_minus_jinc(eye.defocus_argument(d - da));
+        }
+    }
+    let otf = total - deficit;
+    let score = if otf >= 0.0 {
+        -deficit
+    } else {
+        deficit - 2.0 * total
+    };
+    (otf, score)
+}
+
+/// The response at accommodation `da` (diopters).
+pub fn response(eye: &Eye, planes: &WeightedPlanes, da: f64) -> Response {
+    let m = eye.diffraction_factor();
+    let (otf, _) = evaluate(eye, planes, da);
+    Response {
+        accommodation_d: da,
+        otf: otf * m,
+        contrast: (otf * m).abs(),
+    }
+}
+
+/// The apparent focal distance and its contrast.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize)]
+pub struct ApparentFocus {
+    pub apparent_d: f64,
+    pub peak_contrast: f64,
+    /// The signed OTF at the peak (negative: seen contrast-reversed).
+    pub peak_otf: f64,
+}
+
+/// The accommodation range searched: the planes and the target, widened on
+/// each side by max(0.5 D, their dioptric extent); the far end is clamped at
+/// 0 D (an eye cannot focus beyond infinity).
+pub fn search_range(planes: &WeightedPlanes, target_d: f64) -> (f64, f64) {
+    let mut lo = target_d;
+    let mut hi = target_d;
+    for &d in &planes.diopters {
+        lo = lo.min(d);
+        hi = hi.max(d);
+    }
+    let margin = (hi - lo).max(0.5);
+    ((lo - margin).max(0.0), hi + margin)
+}
+
+/// The D_a in [lo, hi] maximising |OTF_sum|: a dense scan (step at most 1/32
+/// of the OTF's oscillation period in diopters, 1 / (A nu)), then
+/// golden-section refinement around the best few samples. Deterministic; ties
+/// go to the nearer accommodation (larger D).
+pub fn apparent_focus_in(
+    eye: &Eye,
+    planes: &WeightedPlanes,
+    lo: f64,
+    hi: f64,
+) -> Result<ApparentFocus, SimError> {
+    eye.check()?;
+    if planes.diopters.is_empty() || planes.diopters.len() != planes.weights.len() {
+        return Err(SimError::Invalid("at least one plane is needed".into()));
+    }
+    if planes
+        .diopters
+        .iter()
+        .chain(&planes.weights)
+        .any(|v| !v.is_finite())
+    {
+        return Err(SimError::Invalid("plane distances and weights must be finite".into()));
+    }
+    if !(lo.is_finite() && hi.is_finite() && hi >= lo) {
+        return Err(SimError::Invalid(format!("bad accommodation range {lo}..{hi} D")));
+    }
+    let total = planes.total();
+    let m = eye.diffraction_factor();
+    let finish = |da: f64| {
+        let (otf, _) = evaluate(eye, planes, da);
+        ApparentFocus {
+            apparent_d: da,
+            peak_contrast: (otf * m).abs(),
+            peak_otf: otf * m,
+        }
+    };
+    let a_nu = eye.pupil_m * cpd_to_cycles_per_radian(eye.cpd);
+    let flat_limit = || {
+        // Zero blur everywhere: the limit of the argmax as A nu -> 0 is the
+        // minimum of sum w_i (D_i - D_a)^2, the weighted mean.
+        let mean = if total != 0.0 {
+            planes
+                .diopters
+                .iter()
+                .zip(&planes.weights)
+                .map(|(d, w)| d * w)
+                .sum::<f64>()
+                / total
+        } else {
+            0.5 * (lo + hi)
+        };
+        mean.clamp(lo, hi)
+    };
+    if a_nu == 0.0 || total == 0.0 || hi == lo {
+        return Ok(finish(if hi == lo { lo } else { flat_limit() }));
+    }
+    let period = 1.0 / a_nu;
+    let span = hi - lo;
+    let steps = ((span / (period / 32.0)).ceil() as usize).clamp(400, 400_000);
+    let h = span / steps as f64;
+    // Scan from the near end so ties go to the larger D.
+    let samples: Vec<(f64, f64)> = (0..=steps)
+        .map(|k| {
+            let da = hi - k as f64 * h;
+            (da, evaluate(eye, planes, da).1)
+        })
+        .collect();
+    let best_score = samples.iter().map(|s| s.1).fold(f64::NEG_INFINITY, f64::max);
+    let worst_score = samples.iter().map(|s| s.1).fold(f64::INFINITY, f64::min);
+    if best_score == worst_score {
+        return Ok(finish(flat_limit()));
+    }
+    // Local maxima of the samples, best first; refine the top few.
+    let mut peaks: Vec<usize> = (0..samples.len())
+        .filter(|&k| {
+            let s = samples[k].1;
+            (k == 0 || s >= samples[k - 1].1) && (k + 1 == samples.len() || s >= samples[k + 1].1)
+        })
+        .collect();
+    peaks.sort_by(|&a, &b| samples[b].1.total_cmp(&samples[a].1).then(a.cmp(&b)));
+    peaks.truncate(4);
+    let mut best: Option<(f64, f64)> = None;
+    for &k in &peaks {
+        let a = (samples[k].0 - h).max(lo);
+        let b = (samples[k].0 + h).min(hi);
+        let (da, s) = golden_max(|x| evaluate(eye, planes, x).1, a, b, samples[k]);
+        let better = match best {
+            None => true,
+            Some((bd, bs)) => s > bs || (s == bs && da > bd),
+        };
+        if better {
+            best = Some((da, s));
+        }
+    }
+    Ok(finish(best.expect("at least one sample").0))
+}
+
+/// Golden-section search for the maximum of `f` on [a, b]; returns the best
+/// point seen, including `seed` (a sample already known).
+fn golden_max(f: impl Fn(f64) -> f64, mut a: f64, mut b: f64, seed: (f64, f64)) -> (f64, f64) {
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let mut best = seed;
+    let mut c = b - g * (b - a);
+    let mut d = a + g * (b - a);
+    let (mut fc, mut fd) = (f(c), f(d));
+    for _ in 0..100 {
+        if (b - a).abs() <= 1e-12 * (1.0 + a.abs().max(b.abs())) {
+            break;
+        }
+        if fc >= fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+    }
+    for (x, fx) in [(c, fc), (d, fd)] {
+        if fx > best.1 || (fx == best.1 && x > best.0) {
+            best = (x, fx);
+        }
+    }
+    best
+}
+
+/// Apparent focus of a point at `target_d` depth-filtered onto `stack`, over
+/// [`search_range`].
+pub fn apparent_focus(
+    eye: &Eye,
+    stack: &PlaneStack,
+    kind: FilterKind,
+    target_d: f64,
+) -> Result<ApparentFocus, SimError> {
+    let planes = WeightedPlanes::filtered(stack, kind, target_d)?;
+    let (lo, hi) = search_range(&planes, target_d);
+    apparent_focus_in(eye, &planes, lo, hi)
+}
+
+/// `n` (>= 2) evenly spaced accommodation states from `hi` down to `lo`.
+pub fn sweep(eye: &Eye, planes: &WeightedPlanes, lo: f64, hi: f64, n: usize) -> Vec<Response> {
+    let n = n.max(2);
+    (0..n)
+        .map(|k| {
+            let da = hi - (hi - lo) * k as f64 / (n - 1) as f64;
+            response(eye, planes, da)
+        })
+        .collect()
+}
