@@ -1,0 +1,8 @@
+//! Driving the display: pacing, statistics and the time-multiplexed sequence,
+//! apart from rendering. The window and swapchain live in `window.rs`.
+
+pub mod clock;
+pub mod driver;
+pub mod pacer;
+pub mod sequential;
+pub mod stats;

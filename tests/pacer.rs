@@ -1,0 +1,243 @@
+//! The pacer against a simulated display: jittered vblanks, a nominal rate
+//! that is off, stalls in rendering and vblanks the display itself misses.
+
+use dioptra::display::clock::Clock;
+use dioptra::display::driver::{drive, DriveOptions, Presenter};
+use dioptra::display::pacer::{FramePlan, Pacer, PacerConfig};
+use dioptra::display::sequential::plane_for_refresh;
+use std::cell::Cell;
+use std::collections::{BTreeMap, BTreeSet};
+
+struct SimClock(Cell<u64>);
+
+impl Clock for SimClock {
+    fn now_ns(&self) -> u64 {
+        self.0.get()
+    }
+    fn sleep_until_ns(&self, t: u64) {
+        if t > self.0.get() {
+            self.0.set(t);
+        }
+    }
+}
+
+/// A FIFO display: vblank k at phase + k * period + jitter_k; a frame
+/// submitted at t is shown at the first vblank at or after t that is not
+/// skipped and not already used. Rendering takes `render_ns` plus any stall.
+struct SimDisplay<'a> {
+    clock: &'a SimClock,
+    phase: u64,
+    period: u64,
+    jitter: u64,
+    render_ns: u64,
+    stalls: BTreeMap<u64, u64>,
+    skipped: BTreeSet<u64>,
+    last_vblank: Option<u64>,
+    /// Vblank index that showed each frame.
+    shown_at: Vec<u64>,
+}
+
+impl SimDisplay<'_> {
+    fn vblank(&self, k: u64) -> u64 {
+        // Deterministic jitter in [-jitter, +jitter].
+        let h = k.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 40;
+        let j = (h % (2 * self.jitter + 1)) as i64 - self.jitter as i64;
+        (self.phase as i64 + (k * self.period) as i64 + j) as u64
+    }
+}
+
+impl Presenter for SimDisplay<'_> {
+    fn render(&mut self, plan: &FramePlan, _plane: Option<usize>) -> anyhow::Result<f64> {
+        let t = self.render_ns + self.stalls.get(&plan.index).copied().unwrap_or(0);
+        self.clock.0.set(self.clock.0.get() + t);
+        Ok(t as f64 / 1e6)
+    }
+    fn present(&mut self, _plan: &FramePlan) -> anyhow::Result<u64> {
+        let submit = self.clock.now_ns();
+        let mut k = self.last_vblank.map_or(0, |v| v + 1);
+        while self.vblank(k) < submit || self.skipped.contains(&k) {
+            k += 1;
+        }
+        self.last_vblank = Some(k);
+        self.shown_at.push(k);
+        let shown = self.vblank(k);
+        // As with FIFO: the next image comes back once this one is shown.
+        self.clock.0.set(shown);
+        Ok(shown)
+    }
+}
+
+const PERIOD: u64 = 16_666_667;
+
+fn display(clock: &SimClock) -> SimDisplay<'_> {
+    SimDisplay {
+        clock,
+        phase: 3_000_000,
+        period: PERIOD,
+        jitter: 200_000,
+        render_ns: 5_000_000,
+        stalls: BTreeMap::new(),
+        skipped: BTreeSet::new(),
+        last_vblank: None,
+        shown_at: Vec::new(),
+    }
+}
+
+fn nominal_off() -> PacerConfig {
+    // The nominal rate is 4 % off: the pacer must learn the real one.
+    PacerConfig::new((PERIOD as f64 * 0.96) as u64)
+}
+
+#[test]
+fn predicts_the_period_and_hits_every_refresh() {
+    let clock = SimClock(Cell::new(0));
+    let mut d = display(&clock);
+    let mut p = Pacer::new(nominal_off());
+    let frames = drive(
+        &mut p,
+        &clock,
+        &mut d,
+        &DriveOptions {
+            frames: 600,
+            sequential_planes: None,
+        },
+        |_| {},
+    )
+    .unwrap();
+    assert!(
+        (p.period_ns() / PERIOD as f64 - 1.0).abs() < 1e-3,
+        "period {}",
+        p.period_ns()
+    );
+    // After two frames to learn the phase and period, no refresh is missed:
+    // every frame is shown on the vblank right after the previous one.
+    let missed: u32 = frames[3..].iter().map(|f| f.missed).sum();
+    assert_eq!(missed, 0);
+    for w in d.shown_at[3..].windows(2) {
+        assert_eq!(w[1], w[0] + 1);
+    }
+    // Started as late as allowed: well after the previous vblank.
+    let slack: Vec<f64> = frames[10..]
+        .iter()
+        .map(|f| (f.target_ns - f.submit_ns) as f64 / 1e6)
+        .collect();
+    assert!(
+        slack
+            .iter()
+            .all(|&s| (0.0..PERIOD as f64 / 1e6 * 0.5).contains(&s)),
+        "{:?}",
+        &slack[..5]
+    );
+}
+
+#[test]
+fn injected_stalls_are_counted_exactly() {
+    let clock = SimClock(Cell::new(0));
+    let mut d = display(&clock);
+    // Stalls of 1.5, 2.5 and 0.5 periods miss 2, 3 and 1 refreshes.
+    d.stalls = [
+        (100, PERIOD * 3 / 2),
+        (250, PERIOD * 5 / 2),
+        (400, PERIOD / 2),
+    ]
+    .into_iter()
+    .collect();
+    let mut p = Pacer::new(nominal_off());
+    let frames = drive(
+        &mut p,
+        &clock,
+        &mut d,
+        &DriveOptions {
+            frames: 500,
+            sequential_planes: None,
+        },
+        |_| {},
+    )
+    .unwrap();
+    let missed: BTreeMap<u64, u32> = frames[3..]
+        .iter()
+        .filter(|f| f.missed > 0)
+        .map(|f| (f.index, f.missed))
+        .collect();
+    assert_eq!(
+        missed,
+        [(100, 2), (250, 3), (400, 1)]
+            .into_iter()
+            .collect::<BTreeMap<_, _>>()
+    );
+    // The interval-based count agrees (Granite: round(interval / period) - 1).
+    let dropped: u64 = d.shown_at[3..].windows(2).map(|w| w[1] - w[0] - 1).sum();
+    assert_eq!(dropped, 6);
+}
+
+#[test]
+fn missed_vblanks_are_detected_and_the_phase_restored() {
+    let clock = SimClock(Cell::new(0));
+    let mut d = display(&clock);
+    d.skipped = [50, 51, 300].into_iter().collect();
+    let mut p = Pacer::new(nominal_off());
+    let frames = drive(
+        &mut p,
+        &clock,
+        &mut d,
+        &DriveOptions {
+            frames: 400,
+            sequential_planes: Some(3),
+        },
+        |_| {},
+    )
+    .unwrap();
+    let total: u32 = frames[3..].iter().map(|f| f.missed).sum();
+    assert_eq!(total, 3, "two skipped vblanks in a row, then one");
+    // Sequential: the plane of every frame that was on time is the one the
+    // lens shows at that refresh (refresh count from the first frame).
+    let first = d.shown_at[0];
+    let mut on_time = 0;
+    for (f, &k) in frames.iter().zip(&d.shown_at).skip(3) {
+        if f.missed == 0 {
+            assert_eq!(
+                f.plane,
+                Some(plane_for_refresh(k - first, 3)),
+                "frame {}",
+                f.index
+            );
+            on_time += 1;
+        }
+    }
+    assert!(on_time >= 390);
+}
+
+#[test]
+fn without_feedback_the_nominal_pacer_counts_periods() {
+    // A display that shows frames exactly when asked (no feedback): the
+    // pacer's period stays the nominal one and nothing counts as missed.
+    struct Ideal<'a>(&'a SimClock);
+    impl Presenter for Ideal<'_> {
+        fn render(&mut self, _: &FramePlan, _: Option<usize>) -> anyhow::Result<f64> {
+            self.0 .0.set(self.0 .0.get() + 2_000_000);
+            Ok(2.0)
+        }
+        fn present(&mut self, plan: &FramePlan) -> anyhow::Result<u64> {
+            let t = plan.target_ns.max(self.0.now_ns());
+            self.0 .0.set(t);
+            Ok(t)
+        }
+    }
+    let clock = SimClock(Cell::new(0));
+    let mut p = Pacer::new(PacerConfig::new(PERIOD));
+    let frames = drive(
+        &mut p,
+        &clock,
+        &mut Ideal(&clock),
+        &DriveOptions {
+            frames: 100,
+            sequential_planes: None,
+        },
+        |_| {},
+    )
+    .unwrap();
+    assert_eq!(frames.iter().map(|f| f.missed).sum::<u32>(), 0);
+    assert!((p.period_ns() - PERIOD as f64).abs() < 2.0);
+    let last = frames.last().unwrap();
+    assert!(((last.shown_ns - frames[1].shown_ns) as f64 / PERIOD as f64 - 98.0).abs() < 1e-3);
+}
