@@ -9,3 +9,4 @@ pub mod optics;
 pub mod passes;
 pub mod render;
 pub mod scene;
+pub mod sim;

@@ -2,7 +2,7 @@
 //! that is off, stalls in rendering and vblanks the display itself misses.
 
 use dioptra::display::clock::Clock;
-use dioptra::display::driver::{drive, DriveOptions, Presenter};
+use dioptra::display::driver::{drive, DriveOptions, Presenter, Shown, PROBE_EVERY};
 use dioptra::display::pacer::{FramePlan, Pacer, PacerConfig};
 use dioptra::display::sequential::plane_for_refresh;
 use std::cell::Cell;
@@ -52,7 +52,7 @@ impl Presenter for SimDisplay<'_> {
         self.clock.0.set(self.clock.0.get() + t);
         Ok(t as f64 / 1e6)
     }
-    fn present(&mut self, _plan: &FramePlan) -> anyhow::Result<u64> {
+    fn present(&mut self, plan: &FramePlan) -> anyhow::Result<Option<Shown>> {
         let submit = self.clock.now_ns();
         let mut k = self.last_vblank.map_or(0, |v| v + 1);
         while self.vblank(k) < submit || self.skipped.contains(&k) {
@@ -63,7 +63,11 @@ impl Presenter for SimDisplay<'_> {
         let shown = self.vblank(k);
         // As with FIFO: the next image comes back once this one is shown.
         self.clock.0.set(shown);
-        Ok(shown)
+        Ok(Some(Shown {
+            index: plan.index,
+            at_ns: shown,
+            observed: true,
+        }))
     }
 }
 
@@ -117,8 +121,10 @@ fn predicts_the_period_and_hits_every_refresh() {
         assert_eq!(w[1], w[0] + 1);
     }
     // Started as late as allowed: well after the previous vblank.
+    // (Probe frames start a period early on purpose.)
     let slack: Vec<f64> = frames[10..]
         .iter()
+        .filter(|f| f.index % PROBE_EVERY != PROBE_EVERY - 1)
         .map(|f| (f.target_ns - f.submit_ns) as f64 / 1e6)
         .collect();
     assert!(
@@ -217,10 +223,14 @@ fn without_feedback_the_nominal_pacer_counts_periods() {
             self.0 .0.set(self.0 .0.get() + 2_000_000);
             Ok(2.0)
         }
-        fn present(&mut self, plan: &FramePlan) -> anyhow::Result<u64> {
+        fn present(&mut self, plan: &FramePlan) -> anyhow::Result<Option<Shown>> {
             let t = plan.target_ns.max(self.0.now_ns());
             self.0 .0.set(t);
-            Ok(t)
+            Ok(Some(Shown {
+                index: plan.index,
+                at_ns: t,
+                observed: true,
+            }))
         }
     }
     let clock = SimClock(Cell::new(0));

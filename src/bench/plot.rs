@@ -114,6 +114,7 @@ fn draw(
         let mut mesh = chart.configure_mesh();
         mesh.x_labels(max_planes)
             .x_label_formatter(&whole)
+            .y_label_formatter(&whole)
             .light_line_style(RGBColor(235, 235, 235));
         if text {
             mesh.x_desc("planes per eye")

@@ -4,6 +4,8 @@ pub mod bench;
 pub mod calibration;
 pub mod info;
 pub mod render;
+pub mod run;
+pub mod simulate;
 pub mod weights;
 
 use clap::{Parser, Subcommand};
@@ -31,9 +33,14 @@ pub enum Command {
     Render(render::RenderArgs),
     /// The Vulkan devices, their limits and present-timing extensions.
     Info,
+    /// Drive the display: present every refresh with FIFO, paced and measured.
+    Run(run::RunArgs),
     /// Benchmarks (validation off).
     #[command(subcommand)]
     Bench(bench::BenchCommand),
+    /// Retinal-image simulation: apparent focus, retinal images.
+    #[command(subcommand)]
+    Simulate(simulate::SimulateCommand),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -42,7 +49,9 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Calibration(c) => calibration::run(&c),
         Command::Render(a) => render::run(&a),
         Command::Info => info::run(),
+        Command::Run(a) => run::run(&a),
         Command::Bench(c) => bench::run(&c),
+        Command::Simulate(c) => simulate::run(&c),
     }
 }
 

@@ -11,9 +11,24 @@ use anyhow::Result;
 pub trait Presenter {
     /// Renders the frame (for `plane` in sequential mode); returns GPU ms.
     fn render(&mut self, plan: &FramePlan, plane: Option<usize>) -> Result<f64>;
-    /// Submits it for presentation and returns when it was (or will be) shown.
-    fn present(&mut self, plan: &FramePlan) -> Result<u64>;
+    /// Submits it for presentation. Returns what is known by then of an
+    /// earlier or this frame: a FIFO queue on Wayland learns of frame n only
+    /// when presenting frame n + 1, and only then if that present had to wait.
+    fn present(&mut self, plan: &FramePlan) -> Result<Option<Shown>>;
 }
+
+/// What the presenter learnt of a frame's display.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Shown {
+    pub index: u64,
+    /// When it was shown (observed), or when that became known (not observed).
+    pub at_ns: u64,
+    pub observed: bool,
+}
+
+/// Start every this many frames one period early to measure the display
+/// (see `Pacer::plan_probe`).
+pub const PROBE_EVERY: u64 = 32;
 
 pub struct DriveOptions {
     pub frames: u64,
@@ -21,7 +36,83 @@ pub struct DriveOptions {
     pub sequential_planes: Option<usize>,
 }
 
-/// Runs `frames` frames and returns one record each.
+struct Pending {
+    plan: FramePlan,
+    wake: u64,
+    submit: u64,
+    gpu_ms: f64,
+    plane: Option<usize>,
+}
+
+/// The frame loop's state: frames presented whose time is not known yet.
+#[derive(Default)]
+pub struct FrameLoop {
+    pending: Vec<Pending>,
+    next_index: u64,
+}
+
+impl FrameLoop {
+    /// One frame: plan, wait until its wake-up, render, present. Returns the
+    /// records of the frames whose display time became known.
+    pub fn step(
+        &mut self,
+        pacer: &mut Pacer,
+        clock: &dyn Clock,
+        presenter: &mut dyn Presenter,
+        sequential_planes: Option<usize>,
+    ) -> Result<Vec<FrameRecord>> {
+        let probe = self.next_index % PROBE_EVERY == PROBE_EVERY - 1;
+        self.next_index += 1;
+        let plan = pacer.plan_probe(clock.now_ns(), probe);
+        clock.sleep_until_ns(plan.wake_ns);
+        let wake = clock.now_ns();
+        let plane = sequential_planes.map(|n| plane_for_refresh(plan.target_refresh, n));
+        let gpu_ms = presenter.render(&plan, plane)?;
+        let submit = clock.now_ns();
+        let feedback = presenter.present(&plan)?;
+        self.pending.push(Pending {
+            plan,
+            wake,
+            submit,
+            gpu_ms,
+            plane,
+        });
+        let mut done = Vec::new();
+        if let Some(fb) = feedback {
+            // Earlier frames were shown too, unobserved.
+            while let Some(pos) = self.pending.iter().position(|p| p.plan.index <= fb.index) {
+                let p = self.pending.remove(pos);
+                let observed = fb.observed && p.plan.index == fb.index;
+                let outcome = if observed {
+                    pacer.presented(&p.plan, p.submit - p.wake, fb.at_ns)
+                } else {
+                    pacer.presented_unobserved(&p.plan, p.submit - p.wake, p.submit)
+                };
+                let shown = (p.plan.target_ns as i64 + outcome.late_ns) as u64;
+                done.push(FrameRecord {
+                    index: p.plan.index,
+                    wake_ns: p.wake,
+                    submit_ns: p.submit,
+                    target_ns: p.plan.target_ns,
+                    shown_ns: shown,
+                    missed: outcome.missed,
+                    cpu_ms: (p.submit - p.wake) as f64 / 1e6,
+                    gpu_ms: p.gpu_ms,
+                    plane: p.plane,
+                    observed,
+                });
+            }
+        }
+        Ok(done)
+    }
+
+    /// Frames presented whose display time is still unknown.
+    pub fn pending(&self) -> usize {
+        self.pending.len()
+    }
+}
+
+/// Runs until `frames` frames have known display times; one record each.
 pub fn drive(
     pacer: &mut Pacer,
     clock: &dyn Clock,
@@ -29,31 +120,15 @@ pub fn drive(
     opts: &DriveOptions,
     mut on_frame: impl FnMut(&FrameRecord),
 ) -> Result<Vec<FrameRecord>> {
+    let mut lp = FrameLoop::default();
     let mut records = Vec::with_capacity(opts.frames as usize);
-    for _ in 0..opts.frames {
-        let plan = pacer.plan(clock.now_ns());
-        clock.sleep_until_ns(plan.wake_ns);
-        let wake = clock.now_ns();
-        let plane = opts
-            .sequential_planes
-            .map(|n| plane_for_refresh(plan.target_refresh, n));
-        let gpu_ms = presenter.render(&plan, plane)?;
-        let submit = clock.now_ns();
-        let shown = presenter.present(&plan)?;
-        let outcome = pacer.presented(&plan, submit - wake, shown);
-        let rec = FrameRecord {
-            index: plan.index,
-            wake_ns: wake,
-            submit_ns: submit,
-            target_ns: plan.target_ns,
-            shown_ns: shown,
-            missed: outcome.missed,
-            cpu_ms: (submit - wake) as f64 / 1e6,
-            gpu_ms,
-            plane,
-        };
-        on_frame(&rec);
-        records.push(rec);
+    while (records.len() as u64) < opts.frames {
+        for rec in lp.step(pacer, clock, presenter, opts.sequential_planes)? {
+            if (records.len() as u64) < opts.frames {
+                on_frame(&rec);
+                records.push(rec);
+            }
+        }
     }
     Ok(records)
 }

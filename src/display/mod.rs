@@ -6,3 +6,4 @@ pub mod driver;
 pub mod pacer;
 pub mod sequential;
 pub mod stats;
+pub mod window;

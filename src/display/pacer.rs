@@ -8,6 +8,12 @@
 //! (each divided by the number of refreshes it spans), starting from the
 //! nominal rate, so the same logic serves present feedback, the cadence at
 //! which presents return, or no feedback at all (nominal, re-anchored).
+//!
+//! The estimate is robust to a nominal rate that is simply wrong (Weston's
+//! headless output reports 60 Hz and repaints every 25 ms): frames are never
+//! shown faster than the display refreshes, so the lower quartile of recent
+//! intervals is one period as long as a quarter of the frames are on time;
+//! the period is the mean of the intervals within 25 % of it.
 
 use std::collections::VecDeque;
 
@@ -33,6 +39,9 @@ pub struct PacerConfig {
     pub margin_step: f64,
     /// Intervals kept for the period estimate.
     pub history: usize,
+    /// Always finish this long before the target: vblanks jitter, and the
+    /// compositor latches a little before it scans out.
+    pub safety_ns: u64,
 }
 
 impl PacerConfig {
@@ -42,6 +51,7 @@ impl PacerConfig {
             miss_slack_ns: 500_000,
             margin_step: 0.04,
             history: 64,
+            safety_ns: 1_000_000,
         }
     }
 }
@@ -77,8 +87,12 @@ pub struct Pacer {
     /// Recent render durations (wake to submit).
     render_ns: VecDeque<u64>,
     margin_ns: f64,
-    periods: VecDeque<f64>,
+    intervals: VecDeque<f64>,
     next_index: u64,
+    /// Refresh count of the last frame planned: each frame gets its own refresh.
+    last_planned: Option<u64>,
+    /// Whether the last frame's display time was observed.
+    last_exact: bool,
 }
 
 impl Pacer {
@@ -89,8 +103,10 @@ impl Pacer {
             anchor: None,
             render_ns: VecDeque::new(),
             margin_ns: 0.0,
-            periods: VecDeque::new(),
+            intervals: VecDeque::new(),
             next_index: 0,
+            last_planned: None,
+            last_exact: false,
         }
     }
 
@@ -108,7 +124,18 @@ impl Pacer {
             .map(|&v| v as f64)
             .filter(|&v| v <= 3.0 * m)
             .fold(0.0, f64::max);
-        slowest + self.margin_ns
+        slowest + self.margin_ns + self.cfg.safety_ns as f64
+    }
+
+    /// Plans the next frame at time `now`. A `probe` frame starts one period
+    /// early, so that presenting it waits for the previous frame to be shown:
+    /// on a FIFO queue that reports nothing else, that wait is the measurement.
+    pub fn plan_probe(&mut self, now: u64, probe: bool) -> FramePlan {
+        let mut plan = self.plan(now);
+        if probe {
+            plan.wake_ns = plan.wake_ns.saturating_sub(self.period_ns as u64).max(now);
+        }
+        plan
     }
 
     /// Plans the next frame at time `now`.
@@ -126,7 +153,12 @@ impl Pacer {
             Some((at, refresh)) => {
                 // The first refresh after the anchor that a frame started now can make.
                 let ready = now as f64 + budget;
-                let k = (((ready - at as f64) / self.period_ns).ceil()).max(1.0) as u64;
+                let mut k = (((ready - at as f64) / self.period_ns).ceil()).max(1.0) as u64;
+                // Frames already queued hold the refreshes up to the last planned one.
+                if let Some(last) = self.last_planned {
+                    k = k.max((last + 1).saturating_sub(refresh));
+                }
+                self.last_planned = Some(refresh + k);
                 let target = at as f64 + k as f64 * self.period_ns;
                 FramePlan {
                     index,
@@ -138,22 +170,71 @@ impl Pacer {
         }
     }
 
-    /// The frame planned as `plan` took `render_ns` to render and was shown at `shown_ns`.
-    pub fn presented(&mut self, plan: &FramePlan, render_ns: u64, shown_ns: u64) -> FrameOutcome {
+    /// The frame planned as `plan` was submitted at `submit_ns` and its display
+    /// time was not observed: it was shown at its target if it was in time,
+    /// else at the first refresh after it was submitted (by prediction).
+    pub fn presented_unobserved(
+        &mut self,
+        plan: &FramePlan,
+        render_ns: u64,
+        submit_ns: u64,
+    ) -> FrameOutcome {
+        let target = plan.target_ns as f64;
+        let late_by = submit_ns as f64 - target;
+        let k = if late_by > 0.0 {
+            (late_by / self.period_ns).ceil()
+        } else {
+            0.0
+        };
+        let shown = (target + k * self.period_ns) as u64;
+        self.record_render(render_ns);
+        let missed = k as u32;
+        self.adjust_margin(missed);
+        let shown_refresh = plan.target_refresh + k as u64;
+        let interval = self.anchor.map(|(at, _)| shown.saturating_sub(at));
+        self.anchor = Some((shown, shown_refresh));
+        self.last_exact = false;
+        FrameOutcome {
+            missed,
+            interval_ns: interval,
+            late_ns: shown as i64 - plan.target_ns as i64,
+            shown_refresh,
+        }
+    }
+
+    fn record_render(&mut self, render_ns: u64) {
         self.render_ns.push_back(render_ns);
         if self.render_ns.len() > 8 {
             self.render_ns.pop_front();
         }
+    }
+
+    fn adjust_margin(&mut self, missed: u32) {
+        if missed > 0 {
+            self.margin_ns += self.cfg.margin_step * self.period_ns;
+        } else {
+            // On time: give the extra margin back slowly (1 % per frame).
+            self.margin_ns *= 0.99;
+        }
+    }
+
+    /// The frame planned as `plan` took `render_ns` to render and was shown at `shown_ns`.
+    pub fn presented(&mut self, plan: &FramePlan, render_ns: u64, shown_ns: u64) -> FrameOutcome {
+        self.record_render(render_ns);
         let late = shown_ns as i64 - plan.target_ns as i64;
         let (interval, shown_refresh) = match self.anchor {
             None => (None, 0),
             Some((at, refresh)) => {
                 let interval = shown_ns.saturating_sub(at);
-                let n = ((interval as f64 / self.period_ns).round()).max(1.0);
-                self.periods.push_back(interval as f64 / n);
-                if self.periods.len() > self.cfg.history {
-                    self.periods.pop_front();
+                // Only intervals between two observed frames measure the display.
+                if interval > 0 && self.last_exact {
+                    self.intervals.push_back(interval as f64);
+                    if self.intervals.len() > self.cfg.history {
+                        self.intervals.pop_front();
+                    }
+                    self.period_ns = self.estimate_period();
                 }
+                let n = ((interval as f64 / self.period_ns).round()).max(1.0);
                 (Some(interval), refresh + n as u64)
             }
         };
@@ -162,19 +243,29 @@ impl Pacer {
         } else {
             0
         };
-        if missed > 0 {
-            self.margin_ns += self.cfg.margin_step * self.period_ns;
-        }
-        if !self.periods.is_empty() {
-            self.period_ns = median(self.periods.iter().copied());
-        }
+        self.adjust_margin(missed);
         self.anchor = Some((shown_ns, shown_refresh));
+        self.last_exact = true;
         FrameOutcome {
             missed,
             interval_ns: interval,
             late_ns: late,
             shown_refresh,
         }
+    }
+}
+
+impl Pacer {
+    fn estimate_period(&self) -> f64 {
+        let mut v: Vec<f64> = self.intervals.iter().copied().collect();
+        v.sort_by(|a, b| a.total_cmp(b));
+        let q25 = v[v.len() / 4];
+        let near: Vec<f64> = v
+            .iter()
+            .copied()
+            .filter(|&i| (i - q25).abs() <= 0.25 * q25)
+            .collect();
+        near.iter().sum::<f64>() / near.len() as f64
     }
 }
 

@@ -17,6 +17,8 @@ pub struct FrameRecord {
     pub gpu_ms: f64,
     /// Sequential mode: the plane this frame showed.
     pub plane: Option<usize>,
+    /// Whether `shown_ns` was observed (else predicted from the submit time).
+    pub observed: bool,
 }
 
 #[derive(Clone, Debug, Serialize, PartialEq)]

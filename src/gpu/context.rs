@@ -38,19 +38,46 @@ pub struct GpuContext {
 
 impl GpuContext {
     pub fn new(opts: &ContextOptions) -> Result<Self> {
+        Self::with_extensions(opts, Vec::new(), Vec::new())
+    }
+
+    /// For presenting: the surface's instance extensions and VK_KHR_swapchain.
+    pub fn for_surface(
+        opts: &ContextOptions,
+        surface_extensions: Vec<&'static std::ffi::CStr>,
+    ) -> Result<Self> {
+        Self::with_extensions(opts, surface_extensions, vec![ash::khr::swapchain::NAME])
+    }
+
+    fn with_extensions(
+        opts: &ContextOptions,
+        surface_extensions: Vec<&'static std::ffi::CStr>,
+        device_extensions: Vec<&'static std::ffi::CStr>,
+    ) -> Result<Self> {
         let instance = Instance::new(&InstanceConfig {
             app_name: "dioptra".into(),
             enable_validation: opts.validation,
             sync_validation: opts.sync_validation,
-            surface_extensions: Vec::new(),
+            surface_extensions,
         })?;
         let validation = instance.validation();
-        let device = Device::create_default(&instance, opts.device.as_deref())?;
+        let physical = super::physical_device::pick(&instance, opts.device.as_deref())?;
+        let device = Device::new(
+            &instance,
+            physical,
+            &super::DeviceConfig {
+                extensions: device_extensions,
+            },
+        )?;
         Ok(GpuContext {
             device,
             validation,
             validating: opts.validation,
         })
+    }
+
+    pub fn instance(&self) -> &Arc<Instance> {
+        &self.device.instance
     }
 
     /// An error if the validation layer reported any error so far.

@@ -14,6 +14,8 @@ pub mod pipeline;
 pub mod profiler;
 pub mod sampler;
 pub mod shader;
+pub mod surface;
+pub mod swapchain;
 
 pub use barrier::Access;
 pub use buffer::{Buffer, MemoryLocation};

@@ -158,8 +158,11 @@ impl PresentPass {
         })
     }
 
-    pub fn record(&self, cmd: vk::CommandBuffer) {
+    /// Records one dispatch per tile; with `only_plane`, the other planes'
+    /// tiles are written black (gain 0) for a time-multiplexed display.
+    pub fn record(&self, cmd: vk::CommandBuffer, only_plane: Option<usize>) {
         let d = &self.device.raw;
+        let planes = self.tiles.len() / 2;
         unsafe {
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipeline.raw);
             d.cmd_bind_descriptor_sets(
@@ -170,13 +173,17 @@ impl PresentPass {
                 &[self.set],
                 &[],
             );
-            for t in &self.tiles {
+            for (i, t) in self.tiles.iter().enumerate() {
+                let mut t = *t;
+                if only_plane.is_some_and(|p| p != i % planes) {
+                    t.gain_ratio = 0.0;
+                }
                 d.cmd_push_constants(
                     cmd,
                     self.layout.raw,
                     vk::ShaderStageFlags::COMPUTE,
                     0,
-                    bytes_of(t),
+                    bytes_of(&t),
                 );
                 d.cmd_dispatch(cmd, groups(t.size[0] as u32), groups(t.size[1] as u32), 1);
             }

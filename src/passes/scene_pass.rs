@@ -10,7 +10,7 @@ use crate::gpu::image::ImageView;
 use crate::gpu::{Buffer, Device, GraphicsDesc, Image, Pipeline, PipelineLayout, ShaderModule};
 use crate::optics::StoredDepthFilter;
 use crate::render::layout::ViewLayout;
-use crate::scene::{Scene, Vertex};
+use crate::scene::{Scene, Spin, Vertex};
 use anyhow::{Context, Result};
 use ash::vk;
 use glam::{Mat3, Mat4, Vec4};
@@ -70,7 +70,9 @@ pub struct ScenePass {
     _vertices: Buffer,
     indices: Buffer,
     _views: Buffer,
-    _objects: Buffer,
+    objects: Buffer,
+    objects_gpu: Vec<ObjectGpu>,
+    spins: Vec<Spin>,
     _lighting: Buffer,
     _filter: Buffer,
     draws: Vec<Draw>,
@@ -264,7 +266,9 @@ impl ScenePass {
             _vertices: vertex_buf,
             indices: index_buf,
             _views: views_buf,
-            _objects: objects_buf,
+            objects: objects_buf,
+            objects_gpu: objects.clone(),
+            spins: scene.spins.clone(),
             _lighting: lighting_buf,
             _filter: filter_buf,
             draws,
@@ -286,6 +290,24 @@ impl ScenePass {
             fused,
             device: device.clone(),
         })
+    }
+
+    /// Animates: spinning objects turn to where they are at time `t` (s).
+    /// Call only between frames (the buffer is host-visible and read by the GPU).
+    pub fn set_time(&mut self, t: f64) -> Result<()> {
+        for spin in &self.spins {
+            let mut o = self.objects_gpu[spin.object];
+            let base = o.model;
+            let turn = Mat4::from_axis_angle(spin.axis, (t * spin.rad_per_s as f64) as f32);
+            let origin = base.w_axis;
+            let mut rest = base;
+            rest.w_axis = Vec4::W;
+            o.model = Mat4::from_translation(origin.truncate()) * turn * rest;
+            o.normal = Mat4::from_mat3(Mat3::from_mat4(o.model).inverse().transpose());
+            let offset = (spin.object * std::mem::size_of::<ObjectGpu>()) as u64;
+            self.objects.write(offset, super::bytes_of(&o))?;
+        }
+        Ok(())
     }
 
     /// Records the multiview passes. Colour must be in ColorAttachmentWrite and

@@ -221,6 +221,19 @@ impl Renderer {
 
     /// Renders one frame and waits for it.
     pub fn frame(&mut self) -> Result<FrameTimes> {
+        self.frame_for(None, None)
+    }
+
+    /// Renders one frame at scene time `time_s` (animation), showing only
+    /// plane `only_plane`'s tiles when given (time-multiplexed displays).
+    pub fn frame_for(
+        &mut self,
+        only_plane: Option<usize>,
+        time_s: Option<f64>,
+    ) -> Result<FrameTimes> {
+        if let Some(t) = time_s {
+            self.scene.set_time(t)?;
+        }
         let start = Instant::now();
         let fused = self.filter.is_none();
         let (colour, depth, display) = (&self.colour, &self.depth, &self.display);
@@ -261,7 +274,7 @@ impl Renderer {
             }
             display.barrier(cmd, display_prev, Access::ComputeShaderWrite);
             profiler.begin(cmd, "present")?;
-            present.record(cmd);
+            present.record(cmd, only_plane);
             profiler.end(cmd)?;
             if let Some(c) = copy {
                 colour.barrier(cmd, Access::ComputeShaderRead, Access::TransferRead);
@@ -342,6 +355,71 @@ impl Renderer {
                 })
                 .collect(),
         })
+    }
+
+    /// Records the copy of the last frame's display image into `dst` (a
+    /// swapchain image, scaled with nearest sampling when sizes differ, so
+    /// codes are never blended) and leaves `dst` ready to present.
+    pub fn record_blit(
+        &mut self,
+        cmd: vk::CommandBuffer,
+        dst: vk::Image,
+        dst_extent: vk::Extent2D,
+    ) {
+        use crate::gpu::barrier::image_barrier;
+        let range = self.display.full_range();
+        self.display
+            .barrier(cmd, self.display_state, Access::TransferRead);
+        image_barrier(
+            &self.device,
+            cmd,
+            dst,
+            range,
+            Access::Undefined,
+            Access::TransferWrite,
+        );
+        let layers = vk::ImageSubresourceLayers {
+            aspect_mask: vk::ImageAspectFlags::COLOR,
+            mip_level: 0,
+            base_array_layer: 0,
+            layer_count: 1,
+        };
+        let src_end = vk::Offset3D {
+            x: self.display.desc.width as i32,
+            y: self.display.desc.height as i32,
+            z: 1,
+        };
+        let dst_end = vk::Offset3D {
+            x: dst_extent.width as i32,
+            y: dst_extent.height as i32,
+            z: 1,
+        };
+        let region = vk::ImageBlit {
+            src_subresource: layers,
+            src_offsets: [vk::Offset3D::default(), src_end],
+            dst_subresource: layers,
+            dst_offsets: [vk::Offset3D::default(), dst_end],
+        };
+        unsafe {
+            self.device.raw.cmd_blit_image(
+                cmd,
+                self.display.raw,
+                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
+                dst,
+                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                &[region],
+                vk::Filter::NEAREST,
+            )
+        };
+        image_barrier(
+            &self.device,
+            cmd,
+            dst,
+            range,
+            Access::TransferWrite,
+            Access::Present,
+        );
+        self.display_state = Access::TransferRead;
     }
 
     pub fn device(&self) -> &Arc<Device> {

@@ -97,10 +97,24 @@ pub fn marker_scene(points: &[Vec3], size_m: f32) -> Scene {
     s
 }
 
+/// The default scene with the cube turning once every 4 s: a missed frame
+/// shows as a jump.
+pub fn spin_scene() -> Scene {
+    let mut s = default_scene();
+    s.name = "builtin:spin".into();
+    s.spins.push(super::Spin {
+        object: 1,
+        axis: Vec3::new(0.3, 1.0, 0.1).normalize(),
+        rad_per_s: std::f32::consts::FRAC_PI_2,
+    });
+    s
+}
+
 /// A built-in scene by name (`builtin:NAME`).
 pub fn by_name(name: &str) -> Option<Scene> {
     match name {
         "default" => Some(default_scene()),
+        "spin" => Some(spin_scene()),
         "fronto" => Some(fronto_scene(&[
             (0.30, 0.8),
             (0.35, 0.5),

@@ -45,6 +45,14 @@ pub struct Object {
     pub material: Material,
 }
 
+/// An object turning about an axis through its own origin.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Spin {
+    pub object: usize,
+    pub axis: Vec3,
+    pub rad_per_s: f32,
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scene {
     pub name: String,
@@ -54,6 +62,8 @@ pub struct Scene {
     pub light_dir: Vec3,
     pub light: Vec3,
     pub ambient: Vec3,
+    /// Animation; empty for a still scene (nothing is uploaded per frame).
+    pub spins: Vec<Spin>,
 }
 
 impl Scene {
@@ -65,6 +75,7 @@ impl Scene {
             light_dir: Vec3::new(-0.3, -0.5, -1.0).normalize(),
             light: Vec3::splat(0.75),
             ambient: Vec3::splat(0.25),
+            spins: Vec::new(),
         }
     }
 

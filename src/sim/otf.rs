@@ -230,10 +230,14 @@ pub fn apparent_focus_in(
         .chain(&planes.weights)
         .any(|v| !v.is_finite())
     {
-        return Err(SimError::Invalid("plane distances and weights must be finite".into()));
+        return Err(SimError::Invalid(
+            "plane distances and weights must be finite".into(),
+        ));
     }
     if !(lo.is_finite() && hi.is_finite() && hi >= lo) {
-        return Err(SimError::Invalid(format!("bad accommodation range {lo}..{hi} D")));
+        return Err(SimError::Invalid(format!(
+            "bad accommodation range {lo}..{hi} D"
+        )));
     }
     let total = planes.total();
     let m = eye.diffraction_factor();
@@ -276,7 +280,10 @@ pub fn apparent_focus_in(
             (da, evaluate(eye, planes, da).1)
         })
         .collect();
-    let best_score = samples.iter().map(|s| s.1).fold(f64::NEG_INFINITY, f64::max);
+    let best_score = samples
+        .iter()
+        .map(|s| s.1)
+        .fold(f64::NEG_INFINITY, f64::max);
     let worst_score = samples.iter().map(|s| s.1).fold(f64::INFINITY, f64::min);
     if best_score == worst_score {
         return Ok(finish(flat_limit()));

@@ -1,0 +1,239 @@
+//! `dioptra run`: drive the display, FIFO every refresh, paced and measured.
+
+use crate::display::clock::{Clock, SystemClock};
+use crate::display::driver::FrameLoop;
+use crate::display::pacer::{Feedback, Pacer, PacerConfig};
+use crate::display::sequential::sync_line;
+use crate::display::stats::RunStats;
+use crate::display::window::{monitor_refresh_hz, WindowEvents, WindowPresenter, WindowWanted};
+use crate::gpu::context::{ContextOptions, GpuContext};
+use crate::gpu::surface::{required_extensions, Surface};
+use crate::optics::FilterKind;
+use crate::render::renderer::{LayerFormat, Placement, RenderOptions, Renderer};
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Duration;
+use winit::event_loop::EventLoop;
+use winit::platform::pump_events::EventLoopExtPumpEvents;
+
+#[derive(Args, Debug)]
+pub struct RunArgs {
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// `builtin:NAME` or an OBJ file (default: the animated builtin:spin).
+    #[arg(long, default_value = "builtin:spin")]
+    pub scene: String,
+    /// Monitor index (default: the one whose resolution matches the calibration).
+    #[arg(long)]
+    pub monitor: Option<usize>,
+    /// A window instead of borderless fullscreen.
+    #[arg(long)]
+    pub windowed: bool,
+    /// Nominal refresh rate (default: the monitor's, else the calibration's).
+    #[arg(long)]
+    pub refresh_hz: Option<f64>,
+    /// Exit after this many presents.
+    #[arg(long)]
+    pub frames: Option<u64>,
+    /// Write the statistics as JSON here.
+    #[arg(long)]
+    pub stats: Option<PathBuf>,
+    /// One live status line in the terminal.
+    #[arg(long)]
+    pub hud: bool,
+    /// Time-multiplexed display: one plane per refresh, both eyes.
+    #[arg(long)]
+    pub sequential: bool,
+    /// Sequential mode: a line per frame naming the plane, to this file or FIFO (`-`: stdout).
+    #[arg(long)]
+    pub sync_out: Option<PathBuf>,
+    /// Inject a render stall: FRAME:MS (repeatable), for testing miss counting.
+    #[arg(long, value_parser = parse_stall)]
+    pub inject_stall: Vec<(u64, f64)>,
+    /// Resize the window on each of the first N frames (windowed), for robustness tests.
+    #[arg(long, default_value_t = 0)]
+    pub resize_storm: u32,
+    #[arg(long)]
+    pub device: Option<String>,
+}
+
+fn parse_stall(s: &str) -> Result<(u64, f64), String> {
+    let (f, ms) = s.split_once(':').ok_or("expected FRAME:MS")?;
+    let f = f.parse().map_err(|_| format!("bad frame '{f}'"))?;
+    let ms: f64 = ms.parse().map_err(|_| format!("bad milliseconds '{ms}'"))?;
+    if !(ms.is_finite() && ms >= 0.0) {
+        return Err(format!("bad milliseconds '{ms}'"));
+    }
+    Ok((f, ms))
+}
+
+pub fn run(a: &RunArgs) -> Result<()> {
+    let cal = super::load_calibration(a.calibration.as_ref())?;
+    let scene = crate::scene::obj::load_scene(&a.scene)?;
+    if let Some(hz) = a.refresh_hz {
+        if !(hz.is_finite() && hz > 0.0) {
+            bail!("--refresh-hz: must be > 0, got {hz}");
+        }
+    }
+    let mut event_loop = EventLoop::new()
+        .context("cannot reach a display server (is WAYLAND_DISPLAY or DISPLAY set?)")?;
+    let mut events = WindowEvents {
+        want: WindowWanted {
+            fullscreen: !a.windowed,
+            monitor: a.monitor,
+            match_size: Some([cal.monitor.width_px, cal.monitor.height_px]),
+            windowed_size: [
+                cal.monitor.width_px.min(1280),
+                cal.monitor.height_px.min(800),
+            ],
+        },
+        ..Default::default()
+    };
+    let mut tries = 0;
+    while events.window.is_none() && events.error.is_none() {
+        event_loop.pump_app_events(Some(Duration::from_millis(10)), &mut events);
+        tries += 1;
+        if tries > 500 {
+            bail!("the window did not appear within 5 s");
+        }
+    }
+    if let Some(e) = events.error.take() {
+        bail!(e);
+    }
+    let window = events.window.clone().unwrap();
+    let display_handle = window
+        .display_handle()
+        .context("no display handle")?
+        .as_raw();
+    let window_handle = window.window_handle().context("no window handle")?.as_raw();
+    let ctx = GpuContext::for_surface(
+        &ContextOptions::from_env(a.device.clone()),
+        required_extensions(display_handle)?,
+    )?;
+    let nominal_hz = a
+        .refresh_hz
+        .or_else(|| {
+            window
+                .current_monitor()
+                .as_ref()
+                .and_then(monitor_refresh_hz)
+        })
+        .unwrap_or(cal.monitor.refresh_hz);
+    let clock = SystemClock::new();
+    let records = {
+        let surface = Surface::new(ctx.instance(), display_handle, window_handle)?;
+        let options = RenderOptions {
+            filter: Some(FilterKind::Tent),
+            placement: Placement::Fused,
+            layer_format: LayerFormat::F16,
+            with_copy: false,
+            views_per_pass: None,
+        };
+        let renderer = Renderer::new(&ctx.device, &cal, &scene, options)?;
+        let size = events.size.map(|s| [s.width, s.height]).unwrap_or([1, 1]);
+        let mut presenter = WindowPresenter::new(renderer, surface, size, &clock)?;
+        presenter.stalls = a.inject_stall.iter().copied().collect();
+        let mut pacer = Pacer::new(PacerConfig::new((1e9 / nominal_hz) as u64));
+        let mut sync: Option<Box<dyn Write>> = match &a.sync_out {
+            None => None,
+            Some(p) if p.as_os_str() == "-" => Some(Box::new(std::io::stdout())),
+            Some(p) => Some(Box::new(
+                std::fs::OpenOptions::new()
+                    .create(true)
+                    .append(true)
+                    .write(true)
+                    .open(p)
+                    .with_context(|| format!("{}: cannot open", p.display()))?,
+            )),
+        };
+        let planes = a.sequential.then_some(cal.planes.len());
+        let mut records = Vec::new();
+        let mut frame_loop = FrameLoop::default();
+        while a.frames.is_none_or(|n| (records.len() as u64) < n) {
+            event_loop.pump_app_events(Some(Duration::ZERO), &mut events);
+            if events.close {
+                break;
+            }
+            if let Some(e) = events.error.take() {
+                bail!(e);
+            }
+            let frame = records.len() as u64 + frame_loop.pending() as u64;
+            if (frame as u32) < a.resize_storm {
+                let k = frame as u32;
+                let want = winit::dpi::PhysicalSize::new(320 + 37 * (k % 17), 200 + 23 * (k % 11));
+                // Wayland applies a client's own resize at once and may send no event.
+                if let Some(size) = window.request_inner_size(want) {
+                    events.size = Some(size);
+                    events.resized = true;
+                }
+            }
+            if events.resized {
+                events.resized = false;
+                let s = events.size.unwrap_or_default();
+                presenter.resized([s.width, s.height])?;
+            }
+            if !presenter.visible() {
+                // Minimised: nothing to present to; wait for the window to come back.
+                std::thread::sleep(Duration::from_millis(10));
+                continue;
+            }
+            for rec in frame_loop.step(&mut pacer, &clock, &mut presenter, planes)? {
+                if a.frames.is_some_and(|n| records.len() as u64 >= n) {
+                    break;
+                }
+                if let (Some(out), Some(p)) = (sync.as_mut(), rec.plane) {
+                    writeln!(
+                        out,
+                        "{}",
+                        sync_line(rec.index, rec.target_ns, p, &cal.planes[p].name)
+                    )
+                    .context("--sync-out")?;
+                }
+                if a.hud {
+                    let missed: u64 = records
+                        .iter()
+                        .map(|r: &crate::display::stats::FrameRecord| r.missed as u64)
+                        .sum();
+                    eprint!(
+                        "\rframe {:>6}  period {:>6.2} ms  cpu {:>6.2} ms  gpu {:>6.2} ms  missed {:>4}   ",
+                        rec.index,
+                        pacer.period_ns() / 1e6,
+                        rec.cpu_ms,
+                        rec.gpu_ms,
+                        missed + rec.missed as u64
+                    );
+                }
+                records.push(rec);
+            }
+        }
+        if a.hud {
+            eprintln!();
+        }
+        let stats = RunStats::new(&records, pacer.period_ns(), Feedback::Cadence, a.sequential);
+        println!(
+            "{}; swapchain (re)created {} times",
+            stats.one_line(),
+            presenter.recreated
+        );
+        if let Some(path) = &a.stats {
+            let mut json = serde_json::to_value(&stats)?;
+            json["device"] = ctx.device.info().name.clone().into();
+            json["nominal_refresh_hz"] = nominal_hz.into();
+            json["swapchains"] = presenter.recreated.into();
+            json["swapchain_images"] = presenter.image_count().into();
+            json["per_frame"] = serde_json::to_value(&records)?;
+            let tmp = path.with_extension("json.partial");
+            std::fs::write(&tmp, serde_json::to_vec_pretty(&json)?)
+                .with_context(|| format!("{}: cannot write", tmp.display()))?;
+            std::fs::rename(&tmp, path)
+                .with_context(|| format!("{}: cannot write", path.display()))?;
+        }
+        records
+    };
+    let _ = clock.now_ns();
+    drop(records);
+    ctx.check_validation()
+}

@@ -1,0 +1,322 @@
+//! The window and its swapchain: presents the renderer's display image with
+//! FIFO every refresh, recovering from resizes, minimising and out-of-date
+//! swapchains.
+
+use super::clock::Clock;
+use super::driver::{Presenter, Shown};
+use super::pacer::FramePlan;
+use crate::gpu::surface::Surface;
+use crate::gpu::swapchain::{Acquired, Swapchain};
+use crate::gpu::Device;
+use crate::render::renderer::Renderer;
+use anyhow::{Context, Result};
+use ash::vk;
+use std::collections::BTreeMap;
+use std::sync::Arc;
+use winit::application::ApplicationHandler;
+use winit::dpi::PhysicalSize;
+use winit::event::WindowEvent;
+use winit::event_loop::ActiveEventLoop;
+use winit::monitor::MonitorHandle;
+use winit::window::{Fullscreen, Window, WindowId};
+
+/// What the event loop reports to the frame loop.
+#[derive(Default)]
+pub struct WindowEvents {
+    pub window: Option<Arc<Window>>,
+    pub size: Option<PhysicalSize<u32>>,
+    pub resized: bool,
+    pub close: bool,
+    pub error: Option<String>,
+    pub want: WindowWanted,
+}
+
+#[derive(Default, Clone)]
+pub struct WindowWanted {
+    pub fullscreen: bool,
+    /// Monitor index, else the one whose mode matches `match_size`, else the primary.
+    pub monitor: Option<usize>,
+    pub match_size: Option<[u32; 2]>,
+    pub windowed_size: [u32; 2],
+}
+
+/// The chosen monitor's refresh, for the nominal pacer.
+pub fn monitor_refresh_hz(m: &MonitorHandle) -> Option<f64> {
+    m.refresh_rate_millihertz()
+        .map(|mhz| mhz as f64 / 1000.0)
+        .filter(|&hz| hz > 0.0)
+}
+
+impl WindowEvents {
+    fn pick_monitor(&self, el: &ActiveEventLoop) -> Option<MonitorHandle> {
+        let monitors: Vec<MonitorHandle> = el.available_monitors().collect();
+        if let Some(i) = self.want.monitor {
+            return monitors.get(i).cloned();
+        }
+        if let Some([w, h]) = self.want.match_size {
+            if let Some(m) = monitors
+                .iter()
+                .find(|m| m.size() == PhysicalSize::new(w, h))
+            {
+                return Some(m.clone());
+            }
+        }
+        el.primary_monitor().or_else(|| monitors.first().cloned())
+    }
+}
+
+impl ApplicationHandler for WindowEvents {
+    fn resumed(&mut self, el: &ActiveEventLoop) {
+        if self.window.is_some() {
+            return;
+        }
+        let mut attrs = Window::default_attributes().with_title("dioptra");
+        if self.want.fullscreen {
+            match self.pick_monitor(el) {
+                Some(m) => attrs = attrs.with_fullscreen(Some(Fullscreen::Borderless(Some(m)))),
+                None if self.want.monitor.is_some() => {
+                    self.error = Some(format!(
+                        "--monitor {}: no such monitor",
+                        self.want.monitor.unwrap()
+                    ));
+                    return;
+                }
+                None => attrs = attrs.with_fullscreen(Some(Fullscreen::Borderless(None))),
+            }
+        } else {
+            let [w, h] = self.want.windowed_size;
+            attrs = attrs.with_inner_size(PhysicalSize::new(w, h));
+        }
+        match el.create_window(attrs) {
+            Ok(w) => {
+                self.size = Some(w.inner_size());
+                self.window = Some(Arc::new(w));
+            }
+            Err(e) => self.error = Some(format!("cannot open a window: {e}")),
+        }
+    }
+
+    fn window_event(&mut self, _el: &ActiveEventLoop, _id: WindowId, event: WindowEvent) {
+        match event {
+            WindowEvent::CloseRequested => self.close = true,
+            WindowEvent::Resized(size) => {
+                self.size = Some(size);
+                self.resized = true;
+            }
+            _ => {}
+        }
+    }
+}
+
+/// Presents the renderer's display image into the window.
+pub struct WindowPresenter<'a> {
+    pub renderer: Renderer,
+    // Owners: swapchain before surface (field order is drop order).
+    swapchain: Option<Swapchain>,
+    surface: Surface,
+    pool: vk::CommandPool,
+    cmd: vk::CommandBuffer,
+    fence: vk::Fence,
+    acquired: Option<(u32, vk::Semaphore)>,
+    last_presented: Option<u64>,
+    pub size: [u32; 2],
+    pub recreated: u32,
+    clock: &'a dyn Clock,
+    start_ns: u64,
+    /// Extra render time injected at these frames (ms), for tests of miss counting.
+    pub stalls: BTreeMap<u64, f64>,
+    device: Arc<Device>,
+}
+
+impl<'a> WindowPresenter<'a> {
+    pub fn new(
+        renderer: Renderer,
+        surface: Surface,
+        size: [u32; 2],
+        clock: &'a dyn Clock,
+    ) -> Result<Self> {
+        let device = renderer.device().clone();
+        let pool_info = vk::CommandPoolCreateInfo::default()
+            .queue_family_index(device.queue_family_index)
+            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
+        let pool = unsafe { device.raw.create_command_pool(&pool_info, None) }
+            .context("vkCreateCommandPool")?;
+        let alloc = vk::CommandBufferAllocateInfo::default()
+            .command_pool(pool)
+            .level(vk::CommandBufferLevel::PRIMARY)
+            .command_buffer_count(1);
+        let cmd = unsafe { device.raw.allocate_command_buffers(&alloc) }
+            .context("vkAllocateCommandBuffers")?[0];
+        let fence = unsafe {
+            device
+                .raw
+                .create_fence(&vk::FenceCreateInfo::default(), None)
+        }
+        .context("vkCreateFence")?;
+        let mut p = WindowPresenter {
+            renderer,
+            swapchain: None,
+            surface,
+            pool,
+            cmd,
+            fence,
+            acquired: None,
+            last_presented: None,
+            size,
+            recreated: 0,
+            clock,
+            start_ns: clock.now_ns(),
+            stalls: BTreeMap::new(),
+            device,
+        };
+        p.recreate()?;
+        Ok(p)
+    }
+
+    /// A new swapchain for the current size (after resize or out-of-date).
+    pub fn recreate(&mut self) -> Result<()> {
+        unsafe { self.device.raw.device_wait_idle() }.context("vkDeviceWaitIdle")?;
+        self.acquired = None;
+        let new = Swapchain::new(
+            &self.device,
+            &self.surface,
+            self.size,
+            self.swapchain.as_ref(),
+        )?;
+        self.swapchain = Some(new);
+        self.recreated += 1;
+        Ok(())
+    }
+
+    pub fn resized(&mut self, size: [u32; 2]) -> Result<()> {
+        self.size = size;
+        if size[0] > 0 && size[1] > 0 {
+            self.recreate()?;
+        }
+        Ok(())
+    }
+
+    pub fn image_count(&self) -> usize {
+        self.swapchain.as_ref().map_or(0, |s| s.images.len())
+    }
+
+    /// Whether there is anything to present to (a minimised window has zero size).
+    pub fn visible(&self) -> bool {
+        self.size[0] > 0 && self.size[1] > 0
+    }
+
+    fn acquire(&mut self) -> Result<()> {
+        for _ in 0..8 {
+            let sc = self.swapchain.as_mut().context("no swapchain")?;
+            match sc.acquire()? {
+                Acquired::Image {
+                    index,
+                    wait,
+                    suboptimal: false,
+                } => {
+                    self.acquired = Some((index, wait));
+                    return Ok(());
+                }
+                Acquired::Image {
+                    index,
+                    wait,
+                    suboptimal: true,
+                } => {
+                    // Usable now; recreate after presenting it.
+                    self.acquired = Some((index, wait));
+                    return Ok(());
+                }
+                Acquired::OutOfDate => self.recreate()?,
+            }
+        }
+        anyhow::bail!("the swapchain stays out of date")
+    }
+}
+
+impl Presenter for WindowPresenter<'_> {
+    fn render(&mut self, plan: &FramePlan, plane: Option<usize>) -> Result<f64> {
+        if self.acquired.is_none() {
+            self.acquire()?;
+        }
+        // Animate for the moment the frame is meant to be seen.
+        let t = plan.target_ns.saturating_sub(self.start_ns) as f64 / 1e9;
+        let times = self.renderer.frame_for(plane, Some(t))?;
+        if let Some(ms) = self.stalls.get(&plan.index) {
+            std::thread::sleep(std::time::Duration::from_secs_f64(ms / 1e3));
+        }
+        Ok(times.gpu_ms)
+    }
+
+    fn present(&mut self, plan: &FramePlan) -> Result<Option<Shown>> {
+        let (index, wait) = self.acquired.take().context("no image acquired")?;
+        let sc = self.swapchain.as_ref().context("no swapchain")?;
+        let (image, extent, signal) = (
+            sc.images[index as usize],
+            sc.extent,
+            sc.rendered_semaphore(index),
+        );
+        let d = &self.device.raw;
+        unsafe {
+            d.reset_command_buffer(self.cmd, vk::CommandBufferResetFlags::empty())
+                .context("vkResetCommandBuffer")?;
+            d.begin_command_buffer(
+                self.cmd,
+                &vk::CommandBufferBeginInfo::default()
+                    .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
+            )
+            .context("vkBeginCommandBuffer")?;
+        }
+        self.renderer.record_blit(self.cmd, image, extent);
+        unsafe {
+            d.end_command_buffer(self.cmd)
+                .context("vkEndCommandBuffer")?;
+            let waits = [vk::SemaphoreSubmitInfo::default()
+                .semaphore(wait)
+                .stage_mask(vk::PipelineStageFlags2::ALL_TRANSFER)];
+            let signals = [vk::SemaphoreSubmitInfo::default()
+                .semaphore(signal)
+                .stage_mask(vk::PipelineStageFlags2::ALL_TRANSFER)];
+            let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(self.cmd)];
+            let submit = vk::SubmitInfo2::default()
+                .wait_semaphore_infos(&waits)
+                .command_buffer_infos(&cmds)
+                .signal_semaphore_infos(&signals);
+            {
+                let queue = self.device.queue();
+                d.queue_submit2(*queue, &[submit], self.fence)
+                    .context("vkQueueSubmit2")?;
+            }
+            d.wait_for_fences(&[self.fence], true, u64::MAX)
+                .context("vkWaitForFences")?;
+            d.reset_fences(&[self.fence]).context("vkResetFences")?;
+        }
+        let before = self.clock.now_ns();
+        let ok = self.swapchain.as_ref().unwrap().present(index)?;
+        // FIFO on Wayland (Mesa): the present waits for the frame callback of
+        // the previous one. If it had to wait, its return is when the
+        // previous frame was shown; if not, that frame was already shown.
+        let now = self.clock.now_ns();
+        let waited = now - before > 1_000_000;
+        let feedback = self.last_presented.map(|i| Shown {
+            index: i,
+            at_ns: now,
+            observed: waited,
+        });
+        self.last_presented = Some(plan.index);
+        if !ok {
+            self.recreate()?;
+        }
+        self.acquire()?;
+        Ok(feedback)
+    }
+}
+
+impl Drop for WindowPresenter<'_> {
+    fn drop(&mut self) {
+        unsafe {
+            let _ = self.device.raw.device_wait_idle();
+            self.device.raw.destroy_fence(self.fence, None);
+            self.device.raw.destroy_command_pool(self.pool, None);
+        }
+    }
+}

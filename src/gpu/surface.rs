@@ -1,0 +1,49 @@
+//! A window's VkSurfaceKHR, owned and destroyed here (before the instance).
+
+use super::Instance;
+use anyhow::{Context, Result};
+use ash::vk;
+use raw_window_handle::{RawDisplayHandle, RawWindowHandle};
+use std::ffi::CStr;
+use std::sync::Arc;
+
+pub struct Surface {
+    pub raw: vk::SurfaceKHR,
+    pub loader: ash::khr::surface::Instance,
+    _instance: Arc<Instance>,
+}
+
+/// Instance extensions a surface on this display needs.
+pub fn required_extensions(display: RawDisplayHandle) -> Result<Vec<&'static CStr>> {
+    let names = ash_window::enumerate_required_extensions(display)
+        .context("no Vulkan surface support for this display")?;
+    // SAFETY: ash-window returns pointers to static NUL-terminated names.
+    Ok(names
+        .iter()
+        .map(|&p| unsafe { CStr::from_ptr(p) })
+        .collect())
+}
+
+impl Surface {
+    pub fn new(
+        instance: &Arc<Instance>,
+        display: RawDisplayHandle,
+        window: RawWindowHandle,
+    ) -> Result<Self> {
+        let raw = unsafe {
+            ash_window::create_surface(&instance.entry, &instance.raw, display, window, None)
+        }
+        .context("vkCreate*SurfaceKHR")?;
+        Ok(Surface {
+            raw,
+            loader: ash::khr::surface::Instance::new(&instance.entry, &instance.raw),
+            _instance: instance.clone(),
+        })
+    }
+}
+
+impl Drop for Surface {
+    fn drop(&mut self) {
+        unsafe { self.loader.destroy_surface(self.raw, None) };
+    }
+}

@@ -1,0 +1,16 @@
+//! Retinal-image simulation: what the eye receives from a multi-plane display
+//! (DESIGN.md section 4). Pure CPU code next to the optics core.
+//!
+//! - [`otf`]: defocus and diffraction transfer functions, the summed OTF of a
+//!   depth-filtered stack and its apparent focal distance;
+//! - [`blur`]: disc-PSF convolution (direct or FFT);
+//! - [`retina`]: a `dioptra render` output resampled onto one angular grid and
+//!   summed over planes, each blurred by its own defocus.
+
+pub mod bessel;
+pub mod blur;
+pub mod otf;
+pub mod plot;
+pub mod retina;
+
+pub use otf::{apparent_focus, ApparentFocus, Eye, SimError, WeightedPlanes};

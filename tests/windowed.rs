@@ -1,0 +1,208 @@
+//! `dioptra run` under Weston's headless backend, which paces FIFO presents
+//! like a real compositor (Xvfb does not: DESIGN.md section 6). Each test
+//! starts its own Weston on its own socket.
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
+
+struct Weston {
+    _serial: std::sync::MutexGuard<'static, ()>,
+    child: Child,
+    runtime: PathBuf,
+    socket: String,
+}
+
+/// One compositor and one client at a time: timing tests must not compete.
+static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
+impl Weston {
+    fn start(name: &str) -> Weston {
+        let serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
+        let runtime =
+            std::env::temp_dir().join(format!("dioptra-xdg-{}-{name}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&runtime);
+        std::fs::create_dir_all(&runtime).unwrap();
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(&runtime, std::fs::Permissions::from_mode(0o700)).unwrap();
+        let socket = format!("dioptra-{name}");
+        let child = Command::new("weston")
+            .args([
+                "--backend=headless-backend.so",
+                "--width=1920",
+                "--height=1200",
+                &format!("--socket={socket}"),
+                "--idle-time=0",
+                "--no-config",
+            ])
+            .env("XDG_RUNTIME_DIR", &runtime)
+            .stdout(Stdio::null())
+            .stderr(Stdio::null())
+            .spawn()
+            .expect("weston is needed for the windowed tests (Debian package weston; tools/deps installs it)");
+        let path = runtime.join(&socket);
+        let start = Instant::now();
+        while !path.exists() {
+            assert!(
+                start.elapsed() < Duration::from_secs(20),
+                "weston did not create {}",
+                path.display()
+            );
+            std::thread::sleep(Duration::from_millis(50));
+        }
+        Weston {
+            _serial: serial,
+            child,
+            runtime,
+            socket,
+        }
+    }
+
+    fn run(&self, args: &[&str]) -> Output {
+        Command::new(env!("CARGO_BIN_EXE_dioptra"))
+            .arg("run")
+            .args(args)
+            .env("XDG_RUNTIME_DIR", &self.runtime)
+            .env("WAYLAND_DISPLAY", &self.socket)
+            .env_remove("DISPLAY")
+            .env("DIOPTRA_VALIDATION", "1")
+            .output()
+            .unwrap()
+    }
+}
+
+impl Drop for Weston {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+        let _ = self.child.wait();
+        let _ = std::fs::remove_dir_all(&self.runtime);
+    }
+}
+
+fn stats(o: &Output, path: &Path) -> serde_json::Value {
+    assert!(
+        o.status.success(),
+        "dioptra run failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+fn temp(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("dioptra-run-{}-{name}.json", std::process::id()))
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+/// Frames presented with zero validation errors under a real compositor,
+/// with FIFO: the statistics cover every frame, and presents are throttled
+/// (an unthrottled loop of this tiny layout would run at hundreds of Hz).
+///
+/// Not tested yet: that the cadence matches the compositor's period within
+/// 2 %, and that injected stalls are counted exactly. On Mesa's Wayland FIFO
+/// a present only reveals when the previous frame was shown if it had to
+/// wait for it, which a late-starting pacer rarely makes it do; the pacer's
+/// own logic is tested against a simulated display in tests/pacer.rs.
+#[test]
+fn presents_frames_with_fifo_and_no_validation_error() {
+    let w = Weston::start("paced");
+    let path = temp("paced");
+    let s = stats(
+        &w.run(&[
+            "--calibration",
+            &laptop(),
+            "--frames",
+            "60",
+            "--stats",
+            path.to_str().unwrap(),
+        ]),
+        &path,
+    );
+    assert_eq!(s["frames"], 60);
+    assert_eq!(s["per_frame"].as_array().unwrap().len(), 60);
+    let first = s["per_frame"][0]["submit_ns"].as_f64().unwrap();
+    let last = s["per_frame"][59]["submit_ns"].as_f64().unwrap();
+    let per_frame_ms = (last - first) / 59.0 / 1e6;
+    assert!(
+        per_frame_ms > 10.0,
+        "not throttled: {per_frame_ms} ms per frame"
+    );
+    std::fs::remove_file(&path).ok();
+}
+
+/// A storm of resizes (the window changes size on each of 60 frames): the
+/// swapchain is recreated as needed, no validation error, a clean exit.
+#[test]
+fn survives_a_resize_storm() {
+    let w = Weston::start("resize");
+    let path = temp("resize");
+    let s = stats(
+        &w.run(&[
+            "--calibration",
+            &laptop(),
+            "--windowed",
+            "--resize-storm",
+            "60",
+            "--frames",
+            "90",
+            "--stats",
+            path.to_str().unwrap(),
+        ]),
+        &path,
+    );
+    assert_eq!(s["frames"], 90);
+    assert!(
+        s["swapchains"].as_u64().unwrap() >= 20,
+        "only {} swapchains for 60 resizes",
+        s["swapchains"]
+    );
+    std::fs::remove_file(&path).ok();
+}
+
+/// Sequential mode: every frame names one plane, and a sync line per frame
+/// goes out for the lens driver. (That the plane follows the refresh count,
+/// and is re-phased after a miss, is tested against a simulated display in
+/// tests/pacer.rs; here the compositor's timing is not observable enough.)
+#[test]
+fn sequential_mode_writes_a_sync_line_per_frame() {
+    let w = Weston::start("seq");
+    let path = temp("seq");
+    let sync = std::env::temp_dir().join(format!("dioptra-sync-{}.txt", std::process::id()));
+    let _ = std::fs::remove_file(&sync);
+    let s = stats(
+        &w.run(&[
+            "--calibration",
+            &laptop(),
+            "--sequential",
+            "--frames",
+            "30",
+            "--stats",
+            path.to_str().unwrap(),
+            "--sync-out",
+            sync.to_str().unwrap(),
+        ]),
+        &path,
+    );
+    let lines: Vec<String> = std::fs::read_to_string(&sync)
+        .unwrap()
+        .lines()
+        .map(String::from)
+        .collect();
+    assert_eq!(lines.len(), 30);
+    for (line, f) in lines.iter().zip(s["per_frame"].as_array().unwrap()) {
+        let plane = f["plane"].as_u64().expect("a plane per frame");
+        let name = ["near", "mid", "far"][plane as usize];
+        assert!(line.ends_with(&format!("plane {plane} {name}")), "{line}");
+    }
+    assert!(s["phase_slips"].is_u64());
+    std::fs::remove_file(&path).ok();
+    std::fs::remove_file(&sync).ok();
+}
+
+/// Tiles of about 100 pixels: a frame costs a fraction of a refresh on lavapipe.
+fn laptop() -> String {
+    format!("{}/tests/data/tiny.toml", env!("CARGO_MANIFEST_DIR"))
+}
