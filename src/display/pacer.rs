@@ -238,8 +238,12 @@ impl Pacer {
                 (Some(interval), refresh + n as u64)
             }
         };
+        // Whole refreshes late. A frame a little late within the refresh it
+        // was meant for made that refresh: the prediction's phase was off, and
+        // the new anchor corrects it. (Monado's 0.5 ms rule holds when the
+        // target is the true vblank, which feedback-poor presents cannot give.)
         let missed = if self.anchor.is_some() && late > self.cfg.miss_slack_ns as i64 {
-            ((late as f64 / self.period_ns).round() as u32).max(1)
+            (late as f64 / self.period_ns).round() as u32
         } else {
             0
         };
