@@ -2,3 +2,4 @@
 
 pub mod filter;
 pub mod plot;
+pub mod simulate;

@@ -9,6 +9,23 @@ pub enum BenchCommand {
     /// Separate depth-filter pass vs scene, present, a plain copy and the fused
     /// scene pass, for 1..=max-planes planes per eye: bench.csv, bench.json, bench.png.
     Filter(FilterBenchArgs),
+    /// The focal stack (simulate stack) at the prototype's tile sizes: time per
+    /// accommodation state and the skips' saving: bench-simulate.{json,csv}.
+    Simulate(SimulateBenchArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct SimulateBenchArgs {
+    #[arg(long, default_value = "bench-out")]
+    pub out: PathBuf,
+    /// A render output to use (default: render builtin:fronto and a one-plane scene).
+    #[arg(long)]
+    pub from: Option<PathBuf>,
+    #[arg(long, default_value_t = 5)]
+    pub states: usize,
+    /// Time skipped convolutions on the full grid (default: on a crop, scaled).
+    #[arg(long)]
+    pub measure_skips: bool,
 }
 
 #[derive(Args, Debug)]
@@ -38,6 +55,33 @@ pub fn run(c: &BenchCommand) -> anyhow::Result<()> {
             let report = filter::run_to_dir(&a.out, &opts)?;
             print!("{}", filter::table(&report));
             println!("wrote {}", a.out.join("bench.{csv,json,png}").display());
+            Ok(())
+        }
+        BenchCommand::Simulate(a) => {
+            let skip = if a.measure_skips {
+                crate::sim::retina::SkipTiming::Measure
+            } else {
+                crate::sim::retina::SkipTiming::Estimate
+            };
+            let rows = crate::bench::simulate::run(&a.out, a.from.as_deref(), a.states, skip)?;
+            println!("scene\tgrid\tdisplay ms/state\treference ms/state\tskipped\tsaved ms/state");
+            for r in &rows {
+                println!(
+                    "{}\t{}x{}\t{:.1}\t{:.1}\t{}/{}\t{:.1}",
+                    r.scene,
+                    r.grid[0],
+                    r.grid[1],
+                    r.display_ms_per_state,
+                    r.reference_ms_per_state,
+                    r.skipped_pairs,
+                    r.total_pairs,
+                    r.saved_ms_per_state
+                );
+            }
+            println!(
+                "wrote {}",
+                a.out.join("bench-simulate.{json,csv}").display()
+            );
             Ok(())
         }
     }

@@ -16,6 +16,45 @@ pub enum SimulateCommand {
     Atf(AtfArgs),
     /// Retinal image of one eye from a `dioptra render` output.
     Retina(RetinaArgs),
+    /// Focal-stack accuracy: N accommodation states, display vs real-scene
+    /// reference (PSNR, SSIM, contrast at 2/4/8/16 cpd), JSON and a plot.
+    /// Box against tent: render the scene twice (--filter tent / box) and
+    /// pass the box output as --compare-box.
+    Stack(StackArgs),
+}
+
+#[derive(Args, Debug)]
+pub struct StackArgs {
+    /// A `dioptra render --out` folder (layers, depth PNGs, timing.json).
+    #[arg(long)]
+    pub from: PathBuf,
+    /// A second render of the same scene (e.g. with --filter box), compared the same way.
+    #[arg(long)]
+    pub compare_box: Option<PathBuf>,
+    #[arg(long, default_value_t = 9)]
+    pub states: usize,
+    #[arg(long, value_enum, default_value = "left")]
+    pub eye: EyeArg,
+    #[arg(long, default_value_t = 4.0, allow_negative_numbers = true)]
+    pub pupil_mm: f64,
+    /// States span the planes' range widened by this much each side (D).
+    #[arg(long, default_value_t = 0.3)]
+    pub margin_d: f64,
+    /// Most depth slices for the reference's depth-varying blur.
+    #[arg(long, default_value_t = 12)]
+    pub slices: usize,
+    /// The render's calibration (default: the one its timing.json names).
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// Time each skipped convolution on the full grid (default: on a crop, scaled).
+    #[arg(long)]
+    pub measure_skips: bool,
+    /// Folder for stack.json and stack.png (default: no files).
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// Print the report as JSON.
+    #[arg(long)]
+    pub json: bool,
 }
 
 #[derive(Args, Debug)]
@@ -98,6 +137,10 @@ pub struct RetinaArgs {
     /// The retinal image: linear 16-bit RGB PNG on the common angular grid.
     #[arg(long)]
     pub out: PathBuf,
+    /// Time each skipped convolution once on the full grid (default: time it
+    /// on a crop and scale by pixel count).
+    #[arg(long)]
+    pub measure_skips: bool,
     /// Print the report as JSON.
     #[arg(long)]
     pub json: bool,
@@ -107,6 +150,7 @@ pub fn run(c: &SimulateCommand) -> Result<()> {
     match c {
         SimulateCommand::Atf(a) => atf(a),
         SimulateCommand::Retina(a) => retina_cmd(a),
+        SimulateCommand::Stack(a) => stack_cmd(a),
     }
 }
 
@@ -260,9 +304,15 @@ fn retina_cmd(a: &RetinaArgs) -> Result<()> {
         MethodArg::Direct => Choice::Direct,
         MethodArg::Fft => Choice::Fft,
     };
-    let t1 = std::time::Instant::now();
+    o.skip_timing = if a.measure_skips {
+        retina::SkipTiming::Measure
+    } else {
+        retina::SkipTiming::Estimate
+    };
     let (img, reports) = retina::retinal_image(&stack, &o)?;
-    let blur_ms = t1.elapsed().as_secs_f64() * 1e3;
+    // The work itself: the time spent estimating skips is not in `ms`.
+    let blur_ms = reports.iter().map(|r| r.ms).sum::<f64>();
+    let (skipped, saved_ms) = retina::skip_totals(&reports);
     write_file(&a.out, &retina::png_linear16(&img)?)?;
     let g = stack.grid;
     if a.json {
@@ -276,6 +326,12 @@ fn retina_cmd(a: &RetinaArgs) -> Result<()> {
                 "planes": reports,
                 "load_ms": load_ms,
                 "blur_ms": blur_ms,
+                "skipped": {
+                    "planes": skipped,
+                    "of": reports.len(),
+                    "saved_ms": saved_ms,
+                    "method": o.skip_timing.describe(),
+                },
                 "out": a.out.display().to_string(),
             })
         );
@@ -286,8 +342,11 @@ fn retina_cmd(a: &RetinaArgs) -> Result<()> {
         );
         for r in &reports {
             let what = match r.method.as_str() {
-                "empty" => "skipped (layer empty)".to_string(),
-                "copy" => "copied (blur under half a pixel)".to_string(),
+                "empty" => format!("skipped (layer empty), saved ~{:.1} ms", r.saved_ms),
+                "copy" => format!(
+                    "copied (blur under half a pixel), saved ~{:.1} ms",
+                    r.saved_ms
+                ),
                 m => format!("{m} convolution"),
             };
             println!(
@@ -296,9 +355,114 @@ fn retina_cmd(a: &RetinaArgs) -> Result<()> {
             );
         }
         println!(
+            "skipped {skipped} of {} planes, saving ~{saved_ms:.1} ms ({})",
+            reports.len(),
+            o.skip_timing.describe()
+        );
+        println!(
             "loaded and resampled in {load_ms:.0} ms, blurred and summed in {blur_ms:.0} ms; wrote {}",
             a.out.display()
         );
+    }
+    Ok(())
+}
+
+fn stack_cmd(a: &StackArgs) -> Result<()> {
+    use crate::sim::stack;
+    positive_pupil(a.pupil_mm)?;
+    if !(a.margin_d.is_finite() && a.margin_d >= 0.0) {
+        bail!("--margin-d: must be finite and >= 0, got {}", a.margin_d);
+    }
+    let eye = match a.eye {
+        EyeArg::Left => 0,
+        EyeArg::Right => 1,
+    };
+    let o = stack::StackOptions {
+        states: a.states,
+        pupil_mm: a.pupil_mm,
+        margin_d: a.margin_d,
+        max_slices: a.slices,
+        choice: Choice::Auto,
+        skip_timing: if a.measure_skips {
+            retina::SkipTiming::Measure
+        } else {
+            retina::SkipTiming::Estimate
+        },
+    };
+    let one = |dir: &Path| -> Result<stack::StackReport> {
+        let cal = match &a.calibration {
+            Some(p) => crate::calibration::Calibration::load(p)?,
+            None => retina::render_calibration(dir)?,
+        };
+        stack::run_stack(dir, &cal, eye, &o)
+    };
+    let main = one(&a.from)?;
+    let other = match &a.compare_box {
+        Some(d) => Some(one(d)?),
+        None => None,
+    };
+    let mut runs = vec![(a.from.display().to_string(), &main)];
+    if let (Some(d), Some(r)) = (&a.compare_box, &other) {
+        runs.push((d.display().to_string(), r));
+    }
+    let json = serde_json::json!({
+        "runs": runs.iter().map(|(d, r)| {
+            let mut v = serde_json::to_value(r).unwrap_or_default();
+            v["from"] = serde_json::Value::String(d.clone());
+            v
+        }).collect::<Vec<_>>(),
+    });
+    if let Some(out) = &a.out {
+        std::fs::create_dir_all(out)
+            .with_context(|| format!("{}: cannot create", out.display()))?;
+        write_file(&out.join("stack.json"), &serde_json::to_vec_pretty(&json)?)?;
+        let labels: Vec<String> = runs
+            .iter()
+            .map(|(d, r)| format!("{} filter ({d})", r.filter))
+            .collect();
+        let series: Vec<(&str, &stack::StackReport)> = labels
+            .iter()
+            .zip(&runs)
+            .map(|(l, (_, r))| (l.as_str(), *r))
+            .collect();
+        write_file(
+            &out.join("stack.png"),
+            &crate::sim::plot::stack_png(&series)?,
+        )?;
+    }
+    if a.json {
+        println!("{json}");
+        return Ok(());
+    }
+    for (d, r) in &runs {
+        println!(
+            "{d}: {} eye, {} filter, {} mm pupil, grid {} x {} at {:.3} arcmin/px, median depth {:.3} D, {} reference slice(s)",
+            r.eye, r.filter, r.pupil_mm, r.grid.width, r.grid.height, r.grid.arcmin_per_px, r.median_d, r.slices_d.len()
+        );
+        println!("  accom_D  PSNR_dB   SSIM    contrast display/reference at 2 4 8 16 cpd      display_ms reference_ms");
+        for s in &r.states {
+            let c: Vec<String> = s
+                .contrast
+                .iter()
+                .map(|c| format!("{:.2}/{:.2}", c.display, c.reference))
+                .collect();
+            println!(
+                "  {:7.3} {:8.2} {:7.4}  {}  {:9.1} {:9.1}",
+                s.accommodation_d,
+                s.psnr_db,
+                s.ssim,
+                c.join(" "),
+                s.display_ms,
+                s.reference_ms
+            );
+        }
+        println!(
+            "  skipped {} of {} (plane, state) pairs, saving ~{:.1} ms ({})",
+            r.skipped_pairs, r.total_pairs, r.saved_ms, r.skip_timing
+        );
+    }
+    if let Some(out) = &a.out {
+        println!("wrote {}", out.join("stack.{json,png}").display());
     }
     Ok(())
 }

@@ -1,5 +1,12 @@
 //! Offscreen rendering: N frames, then the display image, the layers and the
 //! timings, written all-or-nothing.
+//!
+//! Outputs of [`write_outputs`]: `display.png`; `layers/<eye>-<plane>.png`
+//! (linear radiance, 16-bit RGB); `layers/<eye>-<plane>-depth.png`, each
+//! layer's stored depth as 16-bit gray in millidiopters: value =
+//! round(1000 * stored depth / near_clip_m), clamped to 0..=65535 (so 0 is
+//! optical infinity or no surface, 65.535 D the largest representable);
+//! and `timing.json`.
 
 use crate::calibration::{Calibration, EYE_NAMES};
 use crate::gpu::context::{ContextOptions, GpuContext};
@@ -69,7 +76,51 @@ fn median(mut v: Vec<f64>) -> f64 {
     }
 }
 
-/// `display.png`, `layers/<eye>-<plane>.png` (linear, 16-bit) and `timing.json`.
+/// Stored depth of layer `l` (the `size` corner of `r.depth`'s layer-major
+/// `r.layers.extent` grid) as millidiopters: round(1000 * depth / near_clip_m),
+/// clamped to 0..=65535 (NaN gives 0).
+pub fn layer_millidiopters(r: &Rendered, l: usize, size: [u32; 2], near_clip_m: f64) -> Vec<u16> {
+    let [w, h] = r.layers.extent;
+    let (w, h) = (w as usize, h as usize);
+    let mut out = Vec::with_capacity((size[0] * size[1]) as usize);
+    for y in 0..size[1] as usize {
+        for x in 0..size[0] as usize {
+            let d = r.depth.get((l * h + y) * w + x).copied().unwrap_or(0.0) as f64;
+            out.push(millidiopters(d / near_clip_m));
+        }
+    }
+    out
+}
+
+/// Diopters to the depth PNGs' millidiopter code.
+pub fn millidiopters(diopters: f64) -> u16 {
+    let v = (diopters * 1000.0).round();
+    if v.is_nan() {
+        0
+    } else {
+        v.clamp(0.0, 65535.0) as u16
+    }
+}
+
+/// A 16-bit grayscale PNG (row-major, big-endian as PNG requires).
+pub fn png_gray16(width: u32, height: u32, v: &[u16]) -> Result<Vec<u8>> {
+    if width == 0 || height == 0 || v.len() as u64 != width as u64 * height as u64 {
+        anyhow::bail!("PNG {width} x {height}: {} values given", v.len());
+    }
+    let bytes: Vec<u8> = v.iter().flat_map(|x| x.to_be_bytes()).collect();
+    let mut out = Vec::new();
+    let mut encoder = png::Encoder::new(&mut out, width, height);
+    encoder.set_color(png::ColorType::Grayscale);
+    encoder.set_depth(png::BitDepth::Sixteen);
+    let e = |e: png::EncodingError| anyhow::anyhow!("PNG {width} x {height}: {e}");
+    let mut writer = encoder.write_header().map_err(e)?;
+    writer.write_image_data(&bytes).map_err(e)?;
+    writer.finish().map_err(e)?;
+    Ok(out)
+}
+
+/// `display.png`, `layers/<eye>-<plane>.png` (linear, 16-bit),
+/// `layers/<eye>-<plane>-depth.png` (millidiopters, 16-bit gray) and `timing.json`.
 pub fn write_outputs(
     out: &Path,
     cal: &Calibration,
@@ -116,6 +167,13 @@ pub fn write_outputs(
             cal.planes[l % planes].name
         );
         set.add(&name, png_rgb16(size[0], size[1], &rgb)?);
+        let name = format!(
+            "layers/{}-{}-depth.png",
+            EYE_NAMES[l / planes],
+            cal.planes[l % planes].name
+        );
+        let md = layer_millidiopters(r, l, *size, cal.near_clip_m);
+        set.add(&name, png_gray16(size[0], size[1], &md)?);
     }
     let col = |f: fn(&FrameTimes) -> f64| r.times.iter().map(f).collect::<Vec<f64>>();
     let timing = serde_json::json!({

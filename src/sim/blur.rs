@@ -211,6 +211,23 @@ pub type Mtf<'a> = &'a dyn Fn(f64) -> f64;
 /// Blurs `img` by a disc of `diameter_px` pixels. Under half a pixel it is a
 /// copy (unless an MTF is given, which needs the FFT path).
 pub fn blur_disc(img: &Rgb, diameter_px: f64, choice: Choice, mtf: Option<Mtf>) -> Blurred {
+    blur_disc_inner(img, diameter_px, choice, mtf, false)
+}
+
+/// Like [`blur_disc`] but never takes the under-half-a-pixel copy: a blur
+/// under half a pixel (and over 0) is convolved with its small disc kernel.
+/// This is the work [`blur_disc`] skips, for timing what skipping saves.
+pub fn convolve_disc(img: &Rgb, diameter_px: f64, choice: Choice, mtf: Option<Mtf>) -> Blurred {
+    blur_disc_inner(img, diameter_px.max(1e-3), choice, mtf, true)
+}
+
+fn blur_disc_inner(
+    img: &Rgb,
+    diameter_px: f64,
+    choice: Choice,
+    mtf: Option<Mtf>,
+    force: bool,
+) -> Blurred {
     assert!(diameter_px.is_finite() && diameter_px >= 0.0);
     if img.width == 0 || img.height == 0 {
         return Blurred {
@@ -218,7 +235,7 @@ pub fn blur_disc(img: &Rgb, diameter_px: f64, choice: Choice, mtf: Option<Mtf>) 
             method: Method::Copy,
         };
     }
-    let small = diameter_px < 0.5;
+    let small = diameter_px < 0.5 && !force;
     if small && mtf.is_none() {
         return Blurred {
             image: img.clone(),

@@ -12,5 +12,6 @@ pub mod blur;
 pub mod otf;
 pub mod plot;
 pub mod retina;
+pub mod stack;
 
 pub use otf::{apparent_focus, ApparentFocus, Eye, SimError, WeightedPlanes};

@@ -118,3 +118,108 @@ fn draw(p: &SweepPlot, text: bool, rgb: &mut [u8]) -> Result<(), Box<dyn std::er
     root.present()?;
     Ok(())
 }
+
+/// `dioptra simulate stack`: PSNR (top) and SSIM (bottom) against
+/// accommodation, one line per labelled report (e.g. tent and box).
+pub fn stack_png(series: &[(&str, &super::stack::StackReport)]) -> Result<Vec<u8>> {
+    let text = crate::bench::plot::font_available();
+    let (w, h) = SIZE_PX;
+    let mut rgb = vec![255u8; (w * h * 3) as usize];
+    draw_stack(series, text, &mut rgb).map_err(|e| anyhow!("drawing the stack plot: {e}"))?;
+    png_rgb8(w, h, &rgb)
+}
+
+fn draw_stack(
+    series: &[(&str, &super::stack::StackReport)],
+    text: bool,
+    rgb: &mut [u8],
+) -> Result<(), Box<dyn std::error::Error>> {
+    let root = BitMapBackend::with_buffer(rgb, SIZE_PX).into_drawing_area();
+    root.fill(&WHITE)?;
+    let panels = root.split_evenly((2, 1));
+    let all = || series.iter().flat_map(|(_, r)| r.states.iter());
+    let x_lo = all()
+        .map(|s| s.accommodation_d)
+        .fold(f64::INFINITY, f64::min);
+    let x_hi = all()
+        .map(|s| s.accommodation_d)
+        .fold(f64::NEG_INFINITY, f64::max);
+    let (x_lo, x_hi) = if x_hi > x_lo && x_lo.is_finite() {
+        (x_lo, x_hi)
+    } else {
+        (0.0, 4.0)
+    };
+    let colors = [
+        RGBColor(214, 39, 40),
+        RGBColor(31, 119, 180),
+        RGBColor(44, 160, 44),
+        RGBColor(148, 103, 189),
+    ];
+    for (panel, which) in panels.iter().zip([0, 1]) {
+        let val = |s: &super::stack::StateResult| if which == 0 { s.psnr_db } else { s.ssim };
+        let (y_lo, y_hi) = if which == 0 {
+            let hi = all().map(val).fold(0.0f64, f64::max);
+            (0.0, (hi * 1.1).max(10.0))
+        } else {
+            (all().map(val).fold(0.0f64, f64::min).min(0.0), 1.05)
+        };
+        let mut b = ChartBuilder::on(panel);
+        b.margin(15);
+        if text {
+            b.x_label_area_size(35).y_label_area_size(55);
+        } else {
+            b.x_label_area_size(10).y_label_area_size(10);
+        }
+        let mut chart = b.build_cartesian_2d(x_lo..x_hi, y_lo..y_hi)?;
+        {
+            let mut mesh = chart.configure_mesh();
+            mesh.light_line_style(RGBColor(235, 235, 235));
+            if text {
+                mesh.x_desc("accommodation (D)").y_desc(if which == 0 {
+                    "PSNR (dB)"
+                } else {
+                    "SSIM"
+                });
+            } else {
+                mesh.disable_x_axis().disable_y_axis();
+            }
+            mesh.draw()?;
+        }
+        let grey = RGBColor(150, 150, 150);
+        if let Some((_, r)) = series.first() {
+            for &d in &r.planes_d {
+                chart.draw_series(LineSeries::new(
+                    [(d, y_lo), (d, y_hi)],
+                    grey.stroke_width(1),
+                ))?;
+            }
+        }
+        for (k, (label, r)) in series.iter().enumerate() {
+            let c = colors[k % colors.len()];
+            chart.draw_series(
+                r.states
+                    .iter()
+                    .map(|s| Circle::new((s.accommodation_d, val(s)), 3, c.filled())),
+            )?;
+            let s = chart.draw_series(LineSeries::new(
+                r.states.iter().map(|s| (s.accommodation_d, val(s))),
+                c.stroke_width(2),
+            ))?;
+            if text {
+                let l = label.to_string();
+                s.label(l).legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 20, y)], c.stroke_width(2))
+                });
+            }
+        }
+        if text {
+            chart
+                .configure_series_labels()
+                .background_style(WHITE.mix(0.8))
+                .border_style(BLACK)
+                .draw()?;
+        }
+    }
+    root.present()?;
+    Ok(())
+}

@@ -8,8 +8,17 @@
 //! field. Angles are tangent-plane angles: theta_x = atan(x / -z),
 //! theta_y = atan(y / -z) in the eye's frame (looking down -z, y up); row 0 is
 //! the top. A grid pixel outside a plane's rectangle gets no light from it.
+//!
+//! Skips (issue item 4): a plane whose layer is all zero ("empty") and a
+//! (plane, accommodation) pair whose blur is under half a pixel ("copy") are
+//! not convolved. Each report says what the skipped convolution would have
+//! cost, by [`SkipTiming`]: `Estimate` (default) times that same convolution
+//! (same kernel, same method choice) once on a crop of the grid, at least
+//! 128 x 128 and four kernel widths, and scales by the pixel count (by
+//! N log2 N for the FFT); `Measure` times it once on the full grid. Only the
+//! convolution is counted, not the resampling an empty layer also skips.
 
-use super::blur::{blur_disc, Choice, Method, Rgb};
+use super::blur::{blur_disc, convolve_disc, Choice, DiscKernel, Method, Rgb};
 use super::otf::{diffraction_mtf, DEFAULT_WAVELENGTH_M};
 use crate::calibration::summary::angular_pixel_arcmin;
 use crate::calibration::{Calibration, EYE_NAMES};
@@ -307,6 +316,70 @@ pub struct RetinaOptions {
     pub diffraction: bool,
     pub wavelength_m: f64,
     pub choice: Choice,
+    /// How the time saved by skips is found.
+    pub skip_timing: SkipTiming,
+}
+
+/// How [`retinal_image`] finds what a skip saved.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum SkipTiming {
+    /// Don't: report 0.
+    Off,
+    /// Time the skipped convolution on a crop and scale (see the module docs).
+    Estimate,
+    /// Time the skipped convolution once on the full grid.
+    Measure,
+}
+
+impl SkipTiming {
+    pub fn describe(self) -> &'static str {
+        match self {
+            SkipTiming::Off => "not timed",
+            SkipTiming::Estimate => {
+                "estimated: the skipped convolution timed once on a crop (>= 128 x 128 px and 4 kernel widths) and scaled by pixel count (N log2 N for FFT)"
+            }
+            SkipTiming::Measure => "measured: the skipped convolution timed once on the full grid",
+        }
+    }
+}
+
+/// Time (ms) a skipped convolution of a `w` x `h` image by a disc of
+/// `diameter_px` would have taken, by `how`.
+pub fn skipped_convolution_ms(
+    w: usize,
+    h: usize,
+    diameter_px: f64,
+    choice: Choice,
+    mtf: Option<super::blur::Mtf>,
+    how: SkipTiming,
+) -> f64 {
+    if w == 0 || h == 0 || how == SkipTiming::Off {
+        return 0.0;
+    }
+    let (cw, ch) = match how {
+        SkipTiming::Measure => (w, h),
+        _ => {
+            let k = 2 * DiscKernel::half_size(0.5 * diameter_px.max(1e-3)) + 1;
+            let side = (4 * k).max(128);
+            (w.min(side), h.min(side))
+        }
+    };
+    let mut img = Rgb::new(cw, ch);
+    for (i, p) in img.px.iter_mut().enumerate() {
+        *p = [((i * 7919) % 101) as f32 / 100.0; 3];
+    }
+    let t0 = Instant::now();
+    let b = convolve_disc(&img, diameter_px, choice, mtf);
+    let ms = t0.elapsed().as_secs_f64() * 1e3;
+    std::hint::black_box(&b.image);
+    let (n, m) = ((w * h) as f64, (cw * ch) as f64);
+    let scale = if b.method == Method::Fft && m > 1.0 {
+        n * n.log2() / (m * m.log2())
+    } else {
+        n / m
+    };
+    ms * scale
 }
 
 impl RetinaOptions {
@@ -317,6 +390,7 @@ impl RetinaOptions {
             diffraction: false,
             wavelength_m: DEFAULT_WAVELENGTH_M,
             choice: Choice::Auto,
+            skip_timing: SkipTiming::Estimate,
         }
     }
 }
@@ -333,6 +407,17 @@ pub struct PlaneReport {
     /// "direct" or "fft".
     pub method: String,
     pub ms: f64,
+    /// For "empty" and "copy": what the skipped convolution would have
+    /// taken (ms), by the options' [`SkipTiming`]; 0 otherwise.
+    pub saved_ms: f64,
+}
+
+/// Totals over reports: (pairs skipped, ms saved).
+pub fn skip_totals(reports: &[PlaneReport]) -> (usize, f64) {
+    reports
+        .iter()
+        .filter(|r| r.method == "empty" || r.method == "copy")
+        .fold((0, 0.0), |(n, t), r| (n + 1, t + r.saved_ms))
 }
 
 /// Blur diameter (arcmin) of a defocus of `dd` diopters with pupil `pupil_m`.
@@ -359,23 +444,28 @@ pub fn retinal_image(stack: &EyeStack, o: &RetinaOptions) -> Result<(Rgb, Vec<Pl
         let dd = p.diopters - o.accommodation_d;
         let arcmin = blur_arcmin(o.pupil_m, dd);
         let px = arcmin / g.arcmin_per_px;
+        let mtf_opt: Option<super::blur::Mtf> = if o.diffraction { Some(&mtf) } else { None };
         let method = if p.empty {
-            "empty".to_string()
+            Method::Copy
         } else {
-            let b = blur_disc(
-                &p.image,
-                px,
-                o.choice,
-                if o.diffraction { Some(&mtf) } else { None },
-            );
+            let b = blur_disc(&p.image, px, o.choice, mtf_opt);
             sum.add_scaled(&b.image, 1.0);
-            match b.method {
-                Method::Copy => "copy",
-                Method::Direct => "direct",
-                Method::Fft => "fft",
-            }
-            .to_string()
+            b.method
         };
+        let ms = t0.elapsed().as_secs_f64() * 1e3;
+        // Timed after the work, so that the estimate is not in `ms`.
+        let saved_ms = if method == Method::Copy {
+            skipped_convolution_ms(g.width, g.height, px, o.choice, mtf_opt, o.skip_timing)
+        } else {
+            0.0
+        };
+        let method = match method {
+            _ if p.empty => "empty",
+            Method::Copy => "copy",
+            Method::Direct => "direct",
+            Method::Fft => "fft",
+        }
+        .to_string();
         reports.push(PlaneReport {
             plane: p.name.clone(),
             diopters: p.diopters,
@@ -383,7 +473,8 @@ pub fn retinal_image(stack: &EyeStack, o: &RetinaOptions) -> Result<(Rgb, Vec<Pl
             blur_arcmin: arcmin,
             blur_px: px,
             method,
-            ms: t0.elapsed().as_secs_f64() * 1e3,
+            ms,
+            saved_ms,
         });
     }
     Ok((sum, reports))

@@ -1,0 +1,501 @@
+//! Focal-stack accuracy (issue item 3): for N accommodation states, the
+//! retinal image of the multi-plane presentation against that of the real
+//! scene the presentation stands for.
+//!
+//! **Display**: [`super::retina::retinal_image`] (each plane's layer blurred by
+//! its own defocus disc, summed).
+//!
+//! **Reference**: radiance = the sum of the eye's layers on the common angular
+//! grid (the depth filter's weights sum to 1 along a visual line, so this is
+//! the scene's unfiltered radiance); depth = the layers' depth PNGs
+//! (`layers/<eye>-<plane>-depth.png`, millidiopters, see
+//! `crate::render::headless`) resampled onto the same grid by nearest sample,
+//! taking the nearest surface (largest diopters) over planes. Each pixel is
+//! blurred by the disc of its own defocus. Approximation (occlusion-aware,
+//! approximately): depths are grouped into at most `max_slices` slices (each
+//! distinct millidiopter value its own slice when there are few, else equal
+//! dioptric bins, each blurred at its pixels' mean depth); each slice's
+//! premultiplied radiance and its coverage are blurred by the slice's disc and
+//! composited far to near with "over" (out = C + (1 - A) out). Blur within a
+//! slice is one disc, so the error is at most half a bin's blur difference;
+//! occluded light behind a near slice's blurred edge is attenuated rather
+//! than reconstructed (the usual layered depth-of-field approximation).
+//!
+//! **Scores**, on luminance Y = 0.2126 R + 0.7152 G + 0.0722 B (linear,
+//! full scale 1): PSNR = 10 log10(1 / max(MSE, 1e-12)) dB (capped at 120 dB,
+//! so identical images stay finite); SSIM with an 11 x 11 Gaussian window
+//! (sigma 1.5 px, clamped at the edges), C1 = (0.01)^2, C2 = (0.03)^2, the
+//! mean over all grid pixels.
+//!
+//! **Contrast** at 2, 4, 8, 16 cpd: computed, not measured: |OTF_sum| of the
+//! render's depth filter for a sinusoid at the scene's median dioptric
+//! distance (median depth over lit reference pixels), against the real
+//! target's single-plane defocus OTF at that distance (geometric, no
+//! diffraction) — `super::otf::response`.
+
+use super::blur::{blur_disc, Choice, Rgb};
+use super::otf::{response, Eye, WeightedPlanes};
+use super::retina::{self, AngularGrid, EyeStack, PlaneReport, RetinaOptions, SkipTiming};
+use crate::calibration::{Calibration, EYE_NAMES};
+use crate::optics::FilterKind;
+use anyhow::{bail, Context, Result};
+use std::path::Path;
+use std::time::Instant;
+
+pub const CPDS: [f64; 4] = [2.0, 4.0, 8.0, 16.0];
+pub const PSNR_CAP_DB: f64 = 120.0;
+
+/// A depth PNG (16-bit gray millidiopters) as diopters: (width, height, values).
+pub fn read_depth_png(path: &Path) -> Result<(usize, usize, Vec<f32>)> {
+    let file =
+        std::fs::File::open(path).with_context(|| format!("{}: cannot open", path.display()))?;
+    let decoder = png::Decoder::new(std::io::BufReader::new(file));
+    let mut reader = decoder
+        .read_info()
+        .with_context(|| format!("{}: not a PNG", path.display()))?;
+    let mut buf = vec![0u8; reader.output_buffer_size()];
+    let info = reader
+        .next_frame(&mut buf)
+        .with_context(|| format!("{}: cannot decode", path.display()))?;
+    if info.color_type != png::ColorType::Grayscale || info.bit_depth != png::BitDepth::Sixteen {
+        bail!(
+            "{}: a depth PNG must be 16-bit gray, got {:?} {:?}",
+            path.display(),
+            info.color_type,
+            info.bit_depth
+        );
+    }
+    let (w, h) = (info.width as usize, info.height as usize);
+    let mut v = Vec::with_capacity(w * h);
+    for y in 0..h {
+        let row = &buf[y * info.line_size..];
+        for x in 0..w {
+            v.push(u16::from_be_bytes([row[2 * x], row[2 * x + 1]]) as f32 / 1000.0);
+        }
+    }
+    Ok((w, h, v))
+}
+
+/// The real-scene reference of one eye on the stack's grid.
+#[derive(Clone, Debug)]
+pub struct Reference {
+    pub image: Rgb,
+    /// Diopters per grid pixel (0 where no plane has a surface).
+    pub depth_d: Vec<f32>,
+}
+
+/// Builds the reference from the loaded stack and the depth PNGs in `dir`.
+pub fn load_reference(
+    dir: &Path,
+    cal: &Calibration,
+    eye: usize,
+    stack: &EyeStack,
+) -> Result<Reference> {
+    let g = stack.grid;
+    let mut image = Rgb::new(g.width, g.height);
+    for p in &stack.planes {
+        image.add_scaled(&p.image, 1.0);
+    }
+    let mut depth_d = vec![0.0f32; g.width * g.height];
+    let e = cal.eyes[eye].nodal_point;
+    for (pi, p) in cal.planes.iter().enumerate() {
+        let path = dir
+            .join("layers")
+            .join(format!("{}-{}-depth.png", EYE_NAMES[eye], p.name));
+        let (w, h, d) = read_depth_png(&path).with_context(|| {
+            "the reference needs depth PNGs (written by dioptra render since depth output was added)"
+        })?;
+        let f = cal.frustum(eye, pi);
+        for j in 0..g.height {
+            for i in 0..g.width {
+                let Some((u, v)) = f.intersect(e + g.direction(i, j)) else {
+                    continue;
+                };
+                if !(0.0..=1.0).contains(&u) || !(0.0..=1.0).contains(&v) {
+                    continue;
+                }
+                let x = ((u * w as f64) as usize).min(w - 1);
+                let y = ((v * h as f64) as usize).min(h - 1);
+                let k = j * g.width + i;
+                depth_d[k] = depth_d[k].max(d[y * w + x]);
+            }
+        }
+    }
+    Ok(Reference { image, depth_d })
+}
+
+/// Depth slices: representative diopters and each pixel's slice.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Slices {
+    pub diopters: Vec<f64>,
+    #[serde(skip)]
+    pub of_pixel: Vec<u16>,
+}
+
+pub fn slices(depth_d: &[f32], max_slices: usize) -> Slices {
+    let max_slices = max_slices.clamp(1, 1000);
+    let mut distinct: Vec<u32> = depth_d
+        .iter()
+        .map(|&d| (d * 1000.0).round() as u32)
+        .collect();
+    distinct.sort_unstable();
+    distinct.dedup();
+    if distinct.is_empty() {
+        return Slices {
+            diopters: vec![],
+            of_pixel: vec![],
+        };
+    }
+    if distinct.len() <= max_slices {
+        let of_pixel = depth_d
+            .iter()
+            .map(|&d| {
+                distinct
+                    .binary_search(&((d * 1000.0).round() as u32))
+                    .unwrap() as u16
+            })
+            .collect();
+        return Slices {
+            diopters: distinct.iter().map(|&m| m as f64 / 1000.0).collect(),
+            of_pixel,
+        };
+    }
+    let (lo, hi) = (
+        distinct[0] as f64 / 1000.0,
+        *distinct.last().unwrap() as f64 / 1000.0,
+    );
+    let n = max_slices;
+    let bin = |d: f32| ((((d as f64 - lo) / (hi - lo)) * n as f64) as usize).min(n - 1);
+    let mut sum = vec![0.0f64; n];
+    let mut count = vec![0usize; n];
+    for &d in depth_d {
+        let b = bin(d);
+        sum[b] += d as f64;
+        count[b] += 1;
+    }
+    // Drop empty bins, renumber.
+    let mut index = vec![u16::MAX; n];
+    let mut diopters = Vec::new();
+    for b in 0..n {
+        if count[b] > 0 {
+            index[b] = diopters.len() as u16;
+            diopters.push(sum[b] / count[b] as f64);
+        }
+    }
+    Slices {
+        diopters,
+        of_pixel: depth_d.iter().map(|&d| index[bin(d)]).collect(),
+    }
+}
+
+/// The reference's retinal image at `accommodation_d`: slices far to near,
+/// each blurred by its own disc, composited "over". Returns the image and the
+/// number of slice blurs skipped (under half a pixel).
+pub fn reference_retinal(
+    r: &Reference,
+    s: &Slices,
+    grid: &AngularGrid,
+    pupil_m: f64,
+    accommodation_d: f64,
+    choice: Choice,
+) -> (Rgb, usize) {
+    let (w, h) = (grid.width, grid.height);
+    let mut out = Rgb::new(w, h);
+    let mut copies = 0;
+    // Far (small diopters) first.
+    for (k, &d) in s.diopters.iter().enumerate() {
+        let mut c = Rgb::new(w, h);
+        let mut a = Rgb::new(w, h);
+        for (i, &sl) in s.of_pixel.iter().enumerate() {
+            if sl as usize == k {
+                c.px[i] = r.image.px[i];
+                a.px[i] = [1.0, 0.0, 0.0];
+            }
+        }
+        let px = retina::blur_arcmin(pupil_m, d - accommodation_d) / grid.arcmin_per_px;
+        let cb = blur_disc(&c, px, choice, None);
+        if cb.method == super::blur::Method::Copy {
+            copies += 1;
+        }
+        let ab = blur_disc(&a, px, choice, None).image;
+        for i in 0..w * h {
+            let t = 1.0 - ab.px[i][0].clamp(0.0, 1.0);
+            for ch in 0..3 {
+                out.px[i][ch] = cb.image.px[i][ch] + t * out.px[i][ch];
+            }
+        }
+    }
+    (out, copies)
+}
+
+pub fn luminance(img: &Rgb) -> Vec<f64> {
+    img.px
+        .iter()
+        .map(|p| 0.2126 * p[0] as f64 + 0.7152 * p[1] as f64 + 0.0722 * p[2] as f64)
+        .collect()
+}
+
+/// PSNR (dB) of luminance images with full scale 1, capped at [`PSNR_CAP_DB`].
+pub fn psnr(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len());
+    if a.is_empty() {
+        return PSNR_CAP_DB;
+    }
+    let mse = a.iter().zip(b).map(|(x, y)| (x - y) * (x - y)).sum::<f64>() / a.len() as f64;
+    (10.0 * (1.0 / mse.max(1e-12)).log10()).min(PSNR_CAP_DB)
+}
+
+fn gaussian_filter(v: &[f64], w: usize, h: usize) -> Vec<f64> {
+    const R: i64 = 5;
+    let sigma = 1.5f64;
+    let k: Vec<f64> = (-R..=R)
+        .map(|i| (-(i * i) as f64 / (2.0 * sigma * sigma)).exp())
+        .collect();
+    let ks: f64 = k.iter().sum();
+    let k: Vec<f64> = k.iter().map(|x| x / ks).collect();
+    let clamp = |i: i64, n: usize| i.clamp(0, n as i64 - 1) as usize;
+    let mut tmp = vec![0.0; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            tmp[y * w + x] = (-R..=R)
+                .map(|d| k[(d + R) as usize] * v[y * w + clamp(x as i64 + d, w)])
+                .sum();
+        }
+    }
+    let mut out = vec![0.0; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            out[y * w + x] = (-R..=R)
+                .map(|d| k[(d + R) as usize] * tmp[clamp(y as i64 + d, h) * w + x])
+                .sum();
+        }
+    }
+    out
+}
+
+/// Mean SSIM of two luminance images (see the module docs). In [-1, 1].
+pub fn ssim(a: &[f64], b: &[f64], w: usize, h: usize) -> f64 {
+    assert_eq!(a.len(), w * h);
+    assert_eq!(b.len(), w * h);
+    if a.is_empty() {
+        return 1.0;
+    }
+    let (c1, c2) = (0.01f64.powi(2), 0.03f64.powi(2));
+    let ma = gaussian_filter(a, w, h);
+    let mb = gaussian_filter(b, w, h);
+    let prod = |x: &[f64], y: &[f64]| x.iter().zip(y).map(|(p, q)| p * q).collect::<Vec<f64>>();
+    let saa = gaussian_filter(&prod(a, a), w, h);
+    let sbb = gaussian_filter(&prod(b, b), w, h);
+    let sab = gaussian_filter(&prod(a, b), w, h);
+    let mut total = 0.0;
+    for i in 0..w * h {
+        let (mx, my) = (ma[i], mb[i]);
+        let vx = (saa[i] - mx * mx).max(0.0);
+        let vy = (sbb[i] - my * my).max(0.0);
+        let cxy = sab[i] - mx * my;
+        let s =
+            ((2.0 * mx * my + c1) * (2.0 * cxy + c2)) / ((mx * mx + my * my + c1) * (vx + vy + c2));
+        total += s.clamp(-1.0, 1.0);
+    }
+    total / (w * h) as f64
+}
+
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct CpdContrast {
+    pub cpd: f64,
+    /// |OTF_sum| of the presentation at the median distance.
+    pub display: f64,
+    /// Defocus OTF of a real target at the median distance.
+    pub reference: f64,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct StateResult {
+    pub accommodation_d: f64,
+    pub psnr_db: f64,
+    pub ssim: f64,
+    pub contrast: Vec<CpdContrast>,
+    pub display_ms: f64,
+    pub reference_ms: f64,
+    #[serde(skip)]
+    pub planes: Vec<PlaneReport>,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct StackReport {
+    pub eye: String,
+    pub filter: String,
+    pub grid: AngularGrid,
+    pub pupil_mm: f64,
+    pub planes_d: Vec<f64>,
+    pub median_d: f64,
+    pub slices_d: Vec<f64>,
+    pub load_ms: f64,
+    pub states: Vec<StateResult>,
+    /// (plane, state) pairs of the display skipped (empty layer or blur under
+    /// half a pixel), of all pairs, and the time that saved.
+    pub skipped_pairs: usize,
+    pub total_pairs: usize,
+    pub saved_ms: f64,
+    pub skip_timing: String,
+    pub reference_slices_copied: usize,
+    pub contrast_method: &'static str,
+    pub reference_method: &'static str,
+}
+
+#[derive(Clone, Copy, Debug)]
+pub struct StackOptions {
+    pub states: usize,
+    pub pupil_mm: f64,
+    /// Accommodation from the farthest plane - margin to the nearest + margin.
+    pub margin_d: f64,
+    pub max_slices: usize,
+    pub choice: Choice,
+    pub skip_timing: SkipTiming,
+}
+
+impl Default for StackOptions {
+    fn default() -> Self {
+        StackOptions {
+            states: 9,
+            pupil_mm: 4.0,
+            margin_d: 0.3,
+            max_slices: 12,
+            choice: Choice::Auto,
+            skip_timing: SkipTiming::Estimate,
+        }
+    }
+}
+
+/// N states evenly over [min plane - margin, max plane + margin] (lower end
+/// at least 0); one state is the middle.
+pub fn accommodation_states(planes_d: &[f64], margin_d: f64, n: usize) -> Vec<f64> {
+    let lo = planes_d.iter().cloned().fold(f64::INFINITY, f64::min);
+    let hi = planes_d.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let (lo, hi) = ((lo - margin_d).max(0.0), hi + margin_d);
+    match n {
+        0 => vec![],
+        1 => vec![0.5 * (lo + hi)],
+        _ => (0..n)
+            .map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64)
+            .collect(),
+    }
+}
+
+/// The render's depth filter, from its timing.json (None for "none").
+pub fn render_filter(dir: &Path) -> Result<Option<FilterKind>> {
+    let path = dir.join("timing.json");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    match v["filter"].as_str().unwrap_or("tent") {
+        "none" => Ok(None),
+        f => Ok(Some(f.parse::<FilterKind>().map_err(|e| {
+            anyhow::anyhow!("{}: filter: {e}", path.display())
+        })?)),
+    }
+}
+
+/// The whole comparison for one eye of a render output.
+pub fn run_stack(
+    dir: &Path,
+    cal: &Calibration,
+    eye: usize,
+    o: &StackOptions,
+) -> Result<StackReport> {
+    if !(o.pupil_mm.is_finite() && o.pupil_mm > 0.0) {
+        bail!("pupil must be finite and > 0, got {} mm", o.pupil_mm);
+    }
+    if o.states == 0 {
+        bail!("--states: need at least 1");
+    }
+    let filter = render_filter(dir)?;
+    let t0 = Instant::now();
+    let stack = retina::load_eye(dir, cal, eye)?;
+    let reference = load_reference(dir, cal, eye, &stack)?;
+    let sl = slices(&reference.depth_d, o.max_slices);
+    let load_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let g = stack.grid;
+    let planes_d: Vec<f64> = stack.planes.iter().map(|p| p.diopters).collect();
+    // Median depth over lit pixels (all pixels if none is lit).
+    let lum = luminance(&reference.image);
+    let mut lit: Vec<f64> = reference
+        .depth_d
+        .iter()
+        .zip(&lum)
+        .filter(|(_, &y)| y > 0.0)
+        .map(|(&d, _)| d as f64)
+        .collect();
+    if lit.is_empty() {
+        lit = reference.depth_d.iter().map(|&d| d as f64).collect();
+    }
+    lit.sort_by(|a, b| a.total_cmp(b));
+    let median_d = lit.get(lit.len() / 2).copied().unwrap_or(0.0);
+    let weighted = match filter {
+        Some(k) => WeightedPlanes::filtered(&cal.plane_stack(), k, median_d)?,
+        None => WeightedPlanes {
+            diopters: planes_d.clone(),
+            weights: vec![1.0 / planes_d.len() as f64; planes_d.len()],
+        },
+    };
+    let real = WeightedPlanes {
+        diopters: vec![median_d],
+        weights: vec![1.0],
+    };
+    let mut states = Vec::new();
+    let (mut skipped, mut saved, mut copies) = (0, 0.0, 0);
+    for a in accommodation_states(&planes_d, o.margin_d, o.states) {
+        let mut ro = RetinaOptions::new(o.pupil_mm, a);
+        ro.choice = o.choice;
+        ro.skip_timing = o.skip_timing;
+        let (disp, planes) = retina::retinal_image(&stack, &ro)?;
+        let display_ms = planes.iter().map(|r| r.ms).sum();
+        let (n, s) = retina::skip_totals(&planes);
+        skipped += n;
+        saved += s;
+        let t1 = Instant::now();
+        let (refimg, c) = reference_retinal(&reference, &sl, &g, ro.pupil_m, a, o.choice);
+        let reference_ms = t1.elapsed().as_secs_f64() * 1e3;
+        copies += c;
+        let (ld, lr) = (luminance(&disp), luminance(&refimg));
+        let contrast = CPDS
+            .iter()
+            .map(|&cpd| {
+                let eye = Eye::new(o.pupil_mm, cpd);
+                CpdContrast {
+                    cpd,
+                    display: response(&eye, &weighted, a).contrast,
+                    reference: response(&eye, &real, a).contrast,
+                }
+            })
+            .collect();
+        states.push(StateResult {
+            accommodation_d: a,
+            psnr_db: psnr(&ld, &lr),
+            ssim: ssim(&ld, &lr, g.width, g.height),
+            contrast,
+            display_ms,
+            reference_ms,
+            planes,
+        });
+    }
+    Ok(StackReport {
+        eye: EYE_NAMES[eye].to_string(),
+        filter: filter.map(|f| f.name()).unwrap_or("none").to_string(),
+        grid: g,
+        pupil_mm: o.pupil_mm,
+        planes_d,
+        median_d,
+        slices_d: sl.diopters.clone(),
+        load_ms,
+        total_pairs: states.len() * stack.planes.len(),
+        states,
+        skipped_pairs: skipped,
+        saved_ms: saved,
+        skip_timing: o.skip_timing.describe().to_string(),
+        reference_slices_copied: copies,
+        contrast_method: "computed: |OTF_sum| of the render's filter for a sinusoid at the median lit depth (display) vs the defocus OTF of a real target there (reference); geometric optics",
+        reference_method: "sum of layers at depth-PNG depth, split into depth slices each blurred by its own disc and composited far to near (over)",
+    })
+}
