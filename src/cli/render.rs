@@ -11,7 +11,7 @@ pub struct RenderArgs {
     /// Calibration file (default: the built-in 2004 prototype).
     #[arg(long)]
     pub calibration: Option<PathBuf>,
-    /// `builtin:NAME` or an OBJ file (default: builtin:default).
+    /// `builtin:NAME[?key=value&...]`, a scene file (.toml) or an OBJ file (default: builtin:default).
     #[arg(long, default_value = "builtin:default")]
     pub scene: String,
     /// Depth filter: tent, box, or none (every plane shows everything).

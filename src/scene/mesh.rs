@@ -47,6 +47,28 @@ impl Mesh {
             .extend([base, base + 1, base + 2, base, base + 2, base + 3]);
     }
 
+    /// Appends a flat quad (corners counter-clockwise seen from the front)
+    /// with one colour at every corner.
+    pub fn push_coloured_quad(&mut self, corners: [Vec3; 4], colour: Vec3) {
+        let base = self.vertices.len() as u32;
+        let normal = (corners[1] - corners[0])
+            .cross(corners[2] - corners[0])
+            .normalize_or_zero();
+        for (p, uv) in corners
+            .iter()
+            .zip([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
+        {
+            self.vertices.push(Vertex {
+                position: p.to_array(),
+                normal: normal.to_array(),
+                colour: colour.to_array(),
+                uv,
+            });
+        }
+        self.indices
+            .extend([base, base + 1, base + 2, base, base + 2, base + 3]);
+    }
+
     /// The unit square in the xy plane, centred at the origin, facing +z;
     /// uv (0, 0) at the lower left.
     pub fn quad() -> Mesh {

@@ -2,8 +2,10 @@
 //! Pure data; the scene pass uploads it.
 
 pub mod builtin;
+pub mod file;
 pub mod mesh;
 pub mod obj;
+pub mod spec;
 
 pub use mesh::{Mesh, Vertex};
 

@@ -5,124 +5,236 @@ use anyhow::{bail, Context, Result};
 use glam::{Mat4, Vec3};
 use std::path::Path;
 
-/// Loads every model of an OBJ file as one mesh (triangulated; normals
-/// computed per face where the file has none).
-pub fn load_mesh(path: &Path) -> Result<Mesh> {
+/// One OBJ model (`o`/`g` group) with its MTL diffuse colour, if any.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Part {
+    pub name: String,
+    pub mesh: Mesh,
+    /// `Kd` of the model's material; `None`: no material (use a default).
+    pub diffuse: Option<Vec3>,
+}
+
+/// An OBJ file: its models that have triangles, and what was wrong but not
+/// fatal (already printed on stderr as warnings).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Model {
+    pub parts: Vec<Part>,
+    pub warnings: Vec<String>,
+}
+
+impl Model {
+    /// Every part in one mesh.
+    pub fn merged(&self) -> Mesh {
+        let mut mesh = Mesh::default();
+        for p in &self.parts {
+            let base = mesh.vertices.len() as u32;
+            mesh.vertices.extend_from_slice(&p.mesh.vertices);
+            mesh.indices.extend(p.mesh.indices.iter().map(|i| base + i));
+        }
+        mesh
+    }
+
+    /// Bounding box of every vertex (lo, hi).
+    pub fn bounds(&self) -> (Vec3, Vec3) {
+        self.parts.iter().flat_map(|p| &p.mesh.vertices).fold(
+            (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
+            |(lo, hi), v| {
+                let p = Vec3::from(v.position);
+                (lo.min(p), hi.max(p))
+            },
+        )
+    }
+}
+
+/// Loads an OBJ file (triangulated; normals computed where the file has
+/// none; per-vertex colours; MTL diffuse colours). A missing or unreadable
+/// MTL, or a texture map (not supported), is a warning on stderr; invalid
+/// indices, non-finite coordinates and a file with no triangles are errors.
+pub fn load_model(path: &Path) -> Result<Model> {
     let shown = path.display();
     let opts = tobj::LoadOptions {
         triangulate: true,
         single_index: true,
         ..Default::default()
     };
-    let (models, _materials) =
+    let (models, materials) =
         tobj::load_obj(path, &opts).map_err(|e| anyhow::anyhow!("{shown}: {e}"))?;
-    let mut mesh = Mesh::default();
+    let mut warnings = Vec::new();
+    let materials = match materials {
+        Ok(m) => m,
+        Err(e) => {
+            warnings.push(format!(
+                "{shown}: cannot load its material library ({e}); using a default material"
+            ));
+            Vec::new()
+        }
+    };
+    for m in &materials {
+        if let Some(t) = &m.diffuse_texture {
+            warnings.push(format!(
+                "{shown}: material '{}': diffuse texture '{t}' ignored (textures are not supported yet); using its diffuse colour",
+                m.name
+            ));
+        }
+    }
+    let mut parts = Vec::new();
     for m in &models {
-        let mm = &m.mesh;
-        if mm.positions.iter().any(|v| !v.is_finite()) {
-            bail!(
-                "{shown}: model '{}' has a non-finite vertex coordinate",
-                m.name
-            );
+        let mut mesh = convert(&shown.to_string(), m)?;
+        if mesh.indices.is_empty() {
+            continue;
         }
-        let count = mm.positions.len() / 3;
-        if let Some(&bad) = mm.indices.iter().find(|&&i| i as usize >= count) {
-            bail!(
-                "{shown}: model '{}' indexes vertex {bad} of {count}",
-                m.name
-            );
+        let diffuse = match m.mesh.material_id {
+            Some(id) => match materials.get(id) {
+                Some(mat) => mat.diffuse.map(Vec3::from),
+                None => None,
+            },
+            None => None,
+        };
+        if let Some(kd) = diffuse {
+            if !kd.is_finite() {
+                bail!(
+                    "{shown}: model '{}' has a non-finite diffuse colour",
+                    m.name
+                );
+            }
         }
-        let base = mesh.vertices.len() as u32;
-        let has_normals = mm.normals.len() == mm.positions.len();
-        for i in 0..count {
-            let p = [
-                mm.positions[3 * i],
-                mm.positions[3 * i + 1],
-                mm.positions[3 * i + 2],
-            ];
-            let n = if has_normals {
-                [
-                    mm.normals[3 * i],
-                    mm.normals[3 * i + 1],
-                    mm.normals[3 * i + 2],
-                ]
+        mesh.vertices.shrink_to_fit();
+        parts.push(Part {
+            name: m.name.clone(),
+            mesh,
+            diffuse,
+        });
+    }
+    if parts.is_empty() {
+        bail!("{shown}: no triangles to draw (only points or lines, or empty)");
+    }
+    for w in &warnings {
+        eprintln!("warning: {w}");
+    }
+    Ok(Model { parts, warnings })
+}
+
+/// Loads every model of an OBJ file as one mesh (see [`load_model`]).
+pub fn load_mesh(path: &Path) -> Result<Mesh> {
+    Ok(load_model(path)?.merged())
+}
+
+fn convert(shown: &str, m: &tobj::Model) -> Result<Mesh> {
+    let mut mesh = Mesh::default();
+    let mm = &m.mesh;
+    if mm.positions.iter().any(|v| !v.is_finite()) {
+        bail!(
+            "{shown}: model '{}' has a non-finite vertex coordinate",
+            m.name
+        );
+    }
+    if mm.vertex_color.iter().any(|v| !v.is_finite()) {
+        bail!("{shown}: model '{}' has a non-finite vertex colour", m.name);
+    }
+    let count = mm.positions.len() / 3;
+    if let Some(&bad) = mm.indices.iter().find(|&&i| i as usize >= count) {
+        bail!(
+            "{shown}: model '{}' indexes vertex {bad} of {count}",
+            m.name
+        );
+    }
+    // tobj turns line (`l`) and point elements into triangles that repeat a
+    // vertex: they have nothing to draw.
+    let indices: Vec<u32> = mm
+        .indices
+        .chunks_exact(3)
+        .filter(|t| t[0] != t[1] && t[1] != t[2] && t[0] != t[2])
+        .flatten()
+        .copied()
+        .collect();
+    let has_normals =
+        mm.normals.len() == mm.positions.len() && mm.normals.iter().all(|v| v.is_finite());
+    let has_colours = mm.vertex_color.len() == mm.positions.len();
+    let has_uv = mm.texcoords.len() / 2 == count && mm.texcoords.iter().all(|v| v.is_finite());
+    mesh.vertices.reserve(count);
+    for i in 0..count {
+        let t = |a: &[f32]| [a[3 * i], a[3 * i + 1], a[3 * i + 2]];
+        mesh.vertices.push(Vertex {
+            position: t(&mm.positions),
+            normal: if has_normals {
+                t(&mm.normals)
             } else {
                 [0.0; 3]
-            };
-            let colour = if mm.vertex_color.len() == mm.positions.len() {
-                [
-                    mm.vertex_color[3 * i],
-                    mm.vertex_color[3 * i + 1],
-                    mm.vertex_color[3 * i + 2],
-                ]
+            },
+            colour: if has_colours {
+                t(&mm.vertex_color)
             } else {
                 [1.0; 3]
-            };
-            let uv = if mm.texcoords.len() / 2 == count {
+            },
+            uv: if has_uv {
                 [mm.texcoords[2 * i], mm.texcoords[2 * i + 1]]
             } else {
                 [0.0; 2]
-            };
-            mesh.vertices.push(Vertex {
-                position: p,
-                normal: n,
-                colour,
-                uv,
-            });
-        }
-        if !has_normals {
-            // Area-weighted vertex normals from the faces.
-            for tri in mm.indices.chunks_exact(3) {
-                let [a, b, c] = [tri[0], tri[1], tri[2]]
-                    .map(|i| Vec3::from(mesh.vertices[(base + i) as usize].position));
-                let n = (b - a).cross(c - a);
-                for &i in tri {
-                    let v = &mut mesh.vertices[(base + i) as usize];
-                    v.normal = (Vec3::from(v.normal) + n).to_array();
-                }
-            }
-            for v in &mut mesh.vertices[base as usize..] {
-                v.normal = Vec3::from(v.normal).normalize_or_zero().to_array();
+            },
+        });
+    }
+    if !has_normals {
+        // Area-weighted vertex normals from the faces.
+        for tri in indices.chunks_exact(3) {
+            let [a, b, c] =
+                [tri[0], tri[1], tri[2]].map(|i| Vec3::from(mesh.vertices[i as usize].position));
+            let n = (b - a).cross(c - a);
+            for &i in tri {
+                let v = &mut mesh.vertices[i as usize];
+                v.normal = (Vec3::from(v.normal) + n).to_array();
             }
         }
-        mesh.indices.extend(mm.indices.iter().map(|i| base + i));
+        for v in &mut mesh.vertices {
+            v.normal = Vec3::from(v.normal).normalize_or_zero().to_array();
+        }
     }
-    if mesh.indices.is_empty() {
-        bail!("{shown}: no triangles to draw");
-    }
+    mesh.indices = indices;
     Ok(mesh)
+}
+
+/// The default reflectance of a model with no material.
+pub const DEFAULT_COLOUR: Vec3 = Vec3::splat(0.8);
+
+/// The model's parts as objects of `s`, each with its MTL diffuse colour (or
+/// `base`'s colour where it has none), all placed by `model`.
+pub fn add_model(s: &mut Scene, m: &Model, model: Mat4, base: Material) {
+    for p in &m.parts {
+        let mesh = s.add_mesh(p.mesh.clone());
+        let material = Material {
+            colour: p.diffuse.unwrap_or(base.colour),
+            ..base
+        };
+        s.add(mesh, model, material);
+    }
 }
 
 /// A model scaled to 4 cm across and centred at `distance_m` straight ahead.
 pub fn model_scene(path: &Path, distance_m: f32) -> Result<Scene> {
-    let mesh = load_mesh(path).with_context(|| format!("loading scene {}", path.display()))?;
-    let (lo, hi) = mesh.vertices.iter().fold(
-        (Vec3::splat(f32::MAX), Vec3::splat(f32::MIN)),
-        |(lo, hi), v| {
-            let p = Vec3::from(v.position);
-            (lo.min(p), hi.max(p))
-        },
-    );
+    let m = load_model(path).with_context(|| format!("loading scene {}", path.display()))?;
+    let (lo, hi) = m.bounds();
     let size = (hi - lo).max_element().max(1e-9);
     let model = Mat4::from_translation(Vec3::new(0.0, 0.0, -distance_m))
         * Mat4::from_scale(Vec3::splat(0.04 / size))
         * Mat4::from_translation(-(lo + hi) / 2.0);
     let mut s = Scene::new(&path.display().to_string());
-    let m = s.add_mesh(mesh);
-    s.add(m, model, Material::plain(Vec3::splat(0.8)));
+    add_model(&mut s, &m, model, Material::plain(DEFAULT_COLOUR));
     Ok(s)
 }
 
-/// `builtin:NAME` or a path to an OBJ file.
+/// `builtin:NAME?key=value&...`, a scene file (`.toml`) or an OBJ file.
 pub fn load_scene(spec: &str) -> Result<Scene> {
     if let Some(name) = spec.strip_prefix("builtin:") {
-        return super::builtin::by_name(name).with_context(|| {
-            format!("{spec}: no such built-in scene (built-ins: default, fronto)")
-        });
+        return super::builtin::from_spec(name);
     }
     let path = Path::new(spec);
     if !path.exists() {
         bail!("{spec}: scene file not found");
+    }
+    if path
+        .extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("toml"))
+    {
+        return super::file::load(path);
     }
     model_scene(path, 0.394)
 }
