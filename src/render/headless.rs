@@ -179,7 +179,8 @@ pub fn write_outputs(
     let timing = serde_json::json!({
         "device": r.device_name,
         "api_version": r.api_version,
-        "calibration": cal.origin,
+        // Absolute, so `simulate` finds it from any directory.
+        "calibration": std::fs::canonicalize(&cal.origin).map(|p| p.display().to_string()).unwrap_or_else(|_| cal.origin.clone()),
         "scene": scene.name,
         "filter": options.filter.map(|f| f.name()).unwrap_or("none"),
         "placement": options.placement,
