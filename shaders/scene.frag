@@ -16,11 +16,14 @@ layout(location = 0) out vec4 out_radiance;
 void main() {
     ObjectData o = objects[pc.object];
     vec3 c = o.colour_checker.rgb * v_colour;
+#ifdef CHECKER
+    // Built only when some object of the scene is textured.
     float squares = o.colour_checker.w;
     if (squares > 0.0) {
         vec2 cell = floor(v_uv * squares);
         c *= mod(cell.x + cell.y, 2.0) < 0.5 ? 1.0 : 0.25;
     }
+#endif
     if (o.unlit == 0u) {
         vec3 n = normalize(v_normal);
         n = gl_FrontFacing ? n : -n;

@@ -81,6 +81,7 @@ pub struct ScenePass {
     depth_views: Vec<ImageView>,
     extent: vk::Extent2D,
     viewport: vk::Viewport,
+    textured: bool,
     fused: bool,
     device: Arc<Device>,
 }
@@ -212,7 +213,11 @@ impl ScenePass {
         let pipeline_layout =
             PipelineLayout::new(device, "scene pipeline layout", &[set_layout.raw], &push)?;
         let vs = ShaderModule::from_registry(device, "scene.vert")?;
-        let fs = ShaderModule::from_registry(device, "scene.frag")?;
+        // The scene pass builds only the work the scene calls for: no texture
+        // lookup unless some object is textured.
+        let textured = scene.objects.iter().any(|o| o.material.checker > 0.0);
+        let defines: &[(&str, &str)] = if textured { &[("CHECKER", "1")] } else { &[] };
+        let fs = ShaderModule::from_registry_with(device, "scene.frag", defines)?;
         let mut pipelines = BTreeMap::new();
         for r in &layout.passes {
             let count = r.len() as u32;
@@ -279,6 +284,7 @@ impl ScenePass {
                 width: layout.extent[0],
                 height: layout.extent[1],
             },
+            textured,
             viewport: vk::Viewport {
                 x: layout.viewport_offset[0] as f32,
                 y: layout.viewport_offset[1] as f32,
@@ -290,6 +296,16 @@ impl ScenePass {
             fused,
             device: device.clone(),
         })
+    }
+
+    /// Whether the fragment shader was built with the texture (checker) path.
+    pub fn textured(&self) -> bool {
+        self.textured
+    }
+
+    /// Whether anything is uploaded per frame (only for animated scenes).
+    pub fn animated(&self) -> bool {
+        !self.spins.is_empty()
     }
 
     /// Animates: spinning objects turn to where they are at time `t` (s).

@@ -422,6 +422,16 @@ impl Renderer {
         self.display_state = Access::TransferRead;
     }
 
+    /// The scene pass's fragment shader has a texture path.
+    pub fn scene_textured(&self) -> bool {
+        self.scene.textured()
+    }
+
+    /// The scene pass uploads object transforms each frame.
+    pub fn scene_animated(&self) -> bool {
+        self.scene.animated()
+    }
+
     pub fn device(&self) -> &Arc<Device> {
         &self.device
     }
