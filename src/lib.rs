@@ -10,3 +10,4 @@ pub mod passes;
 pub mod render;
 pub mod scene;
 pub mod sim;
+pub mod stats;

@@ -178,19 +178,6 @@ pub struct BenchReport {
     pub rows: Vec<BenchRow>,
 }
 
-pub fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return f64::NAN;
-    }
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
-
 struct Timed {
     times: Vec<FrameTimes>,
     layer_megapixels: f64,
@@ -199,7 +186,7 @@ struct Timed {
 
 impl Timed {
     fn median(&self, f: impl Fn(&FrameTimes) -> f64) -> f64 {
-        median(self.times.iter().map(f).collect())
+        crate::stats::median(self.times.iter().map(f))
     }
 }
 
@@ -485,13 +472,6 @@ mod tests {
             assert!(l.origin[0] + l.size[0] < r.origin[0]);
             assert_eq!(l.origin[1], r.origin[1]);
         }
-    }
-
-    #[test]
-    fn median_of_odd_and_even_counts() {
-        assert_eq!(median(vec![3.0, 1.0, 2.0]), 2.0);
-        assert_eq!(median(vec![4.0, 1.0, 2.0, 3.0]), 2.5);
-        assert!(median(vec![]).is_nan());
     }
 
     fn report() -> BenchReport {

@@ -15,6 +15,7 @@
 //! intervals is one period as long as a quarter of the frames are on time;
 //! the period is the mean of the intervals within 25 % of it.
 
+use crate::stats::median;
 use std::collections::VecDeque;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -270,19 +271,5 @@ impl Pacer {
             .filter(|&i| (i - q25).abs() <= 0.25 * q25)
             .collect();
         near.iter().sum::<f64>() / near.len() as f64
-    }
-}
-
-pub fn median(v: impl Iterator<Item = f64>) -> f64 {
-    let mut v: Vec<f64> = v.collect();
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
     }
 }

@@ -1,6 +1,6 @@
 //! Per-frame records and the statistics `dioptra run` prints and writes.
 
-use super::pacer::median;
+use crate::stats::median;
 use serde::Serialize;
 
 /// One presented frame. Times in ns on the pacer's clock.

@@ -14,6 +14,7 @@ use crate::render::output::{check_writable, png_rgb16, png_rgb8, OutputSet};
 use crate::render::present_reference::Layers;
 use crate::render::renderer::{FrameTimes, RenderOptions, Renderer};
 use crate::scene::Scene;
+use crate::stats::median;
 use anyhow::Result;
 use std::path::Path;
 
@@ -61,19 +62,6 @@ pub fn render(
         validation_errors: ctx.validation.errors(),
         ..rendered
     })
-}
-
-fn median(mut v: Vec<f64>) -> f64 {
-    if v.is_empty() {
-        return 0.0;
-    }
-    v.sort_by(|a, b| a.total_cmp(b));
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
 }
 
 /// Stored depth of layer `l` (the `size` corner of `r.depth`'s layer-major
