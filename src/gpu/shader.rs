@@ -28,7 +28,10 @@ pub static SHADER_SOURCES: &[(&str, &str)] = shader_sources![
     "scene_common.glsl",
     "scene.vert",
     "scene.frag",
+    "present_common.glsl",
     "present.comp",
+    "present.vert",
+    "present.frag",
 ];
 
 /// Embedded source of `shaders/<name>`.
