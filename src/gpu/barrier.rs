@@ -16,6 +16,9 @@ pub enum Access {
     FragmentShaderRead,
     /// Sampled or `imageLoad`ed read-only in a compute shader.
     ComputeShaderRead,
+    /// Sampled or loaded read-only in a compute or a fragment shader, GENERAL
+    /// layout (a pass that can take either form).
+    ShaderRead,
     /// `imageStore` (and loads) in a compute shader, GENERAL layout.
     ComputeShaderWrite,
     TransferRead,
@@ -51,6 +54,11 @@ impl Access {
                 S::COMPUTE_SHADER,
                 A::SHADER_SAMPLED_READ | A::SHADER_STORAGE_READ,
                 // GENERAL so the same image can be bound as a storage image.
+                L::GENERAL,
+            ),
+            Access::ShaderRead => (
+                S::COMPUTE_SHADER | S::FRAGMENT_SHADER,
+                A::SHADER_SAMPLED_READ | A::SHADER_STORAGE_READ,
                 L::GENERAL,
             ),
             Access::ComputeShaderWrite => (

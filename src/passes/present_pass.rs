@@ -1,8 +1,9 @@
 //! Present pass: maps each layer onto its tile of the monitor image
 //! (alignment homography, flips and quarter turns, bilinear resampling),
 //! equalises the planes' gains, and encodes through the inverse transfer
-//! function with ordered dither. One dispatch per tile; pixels outside every
-//! tile are never written (the renderer clears them once).
+//! function with ordered dither. One scissored triangle per tile (or, with
+//! DIOPTRA_PRESENT=compute, one dispatch); pixels outside every tile are
+//! never written (the renderer clears them once).
 
 use super::filter_pass::format_qualifier;
 use super::{bytes_of, groups};
@@ -33,6 +34,10 @@ pub fn transfer_index(lut: &[f32], codes: usize) -> Vec<u32> {
 
 pub struct PresentPass {
     pipeline: Pipeline,
+    /// Fragment form: one scissored triangle per tile instead of a dispatch.
+    fragment: bool,
+    display_view: vk::ImageView,
+    display_extent: vk::Extent2D,
     layout: PipelineLayout,
     _set_layout: DescriptorSetLayout,
     _pool: DescriptorPool,
@@ -53,7 +58,11 @@ impl PresentPass {
         layers: &Image,
         display: &Image,
     ) -> Result<Self> {
-        let cs = vk::ShaderStageFlags::COMPUTE;
+        // Fragment form by default: on lavapipe it is about a third faster than
+        // the compute form for the same pixels (BENCHMARKS.md);
+        // DIOPTRA_PRESENT=compute selects the compute form.
+        let fragment = std::env::var("DIOPTRA_PRESENT").as_deref() != Ok("compute");
+        let cs = vk::ShaderStageFlags::COMPUTE | vk::ShaderStageFlags::FRAGMENT;
         let lut = transfer_lut(cal);
         let lut_buf = Buffer::with_data(
             device,
@@ -136,16 +145,39 @@ impl PresentPass {
         }];
         let pipeline_layout =
             PipelineLayout::new(device, "present pipeline layout", &[set_layout.raw], &push)?;
-        let shader = ShaderModule::from_registry_with(
-            device,
-            "present.comp",
-            &[("OUTPUT_FORMAT", format_qualifier(display.desc.format)?)],
-        )?;
-        let pipeline = Pipeline::compute(device, "present pipeline", &pipeline_layout, &shader)?;
+        let pipeline = if fragment {
+            let vs = ShaderModule::from_registry(device, "present.vert")?;
+            let fs = ShaderModule::from_registry(device, "present.frag")?;
+            Pipeline::graphics(
+                device,
+                "present pipeline (fragment)",
+                &pipeline_layout,
+                &crate::gpu::GraphicsDesc {
+                    vertex: &vs,
+                    fragment: &fs,
+                    color_formats: &[display.desc.format],
+                    depth_format: None,
+                    view_mask: 0,
+                    depth_compare: vk::CompareOp::ALWAYS,
+                    cull_mode: vk::CullModeFlags::NONE,
+                    topology: vk::PrimitiveTopology::TRIANGLE_LIST,
+                },
+            )?
+        } else {
+            let shader = ShaderModule::from_registry_with(
+                device,
+                "present.comp",
+                &[("OUTPUT_FORMAT", format_qualifier(display.desc.format)?)],
+            )?;
+            Pipeline::compute(device, "present pipeline", &pipeline_layout, &shader)?
+        };
         let tiles = tile_params(cal);
         debug_assert_eq!(tiles.len(), layout.layers());
         Ok(PresentPass {
             pipeline,
+            fragment,
+            display_view: display.layer_views[0],
+            display_extent: display.extent(),
             layout: pipeline_layout,
             _set_layout: set_layout,
             _pool: pool,
@@ -163,30 +195,62 @@ impl PresentPass {
     pub fn record(&self, cmd: vk::CommandBuffer, only_plane: Option<usize>) {
         let d = &self.device.raw;
         let planes = self.tiles.len() / 2;
+        let stages = vk::ShaderStageFlags::COMPUTE | vk::ShaderStageFlags::FRAGMENT;
+        let bind = self.pipeline.bind_point;
         unsafe {
-            d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipeline.raw);
-            d.cmd_bind_descriptor_sets(
-                cmd,
-                vk::PipelineBindPoint::COMPUTE,
-                self.layout.raw,
-                0,
-                &[self.set],
-                &[],
-            );
+            if self.fragment {
+                let colour = [vk::RenderingAttachmentInfo::default()
+                    .image_view(self.display_view)
+                    .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                    .load_op(vk::AttachmentLoadOp::LOAD)
+                    .store_op(vk::AttachmentStoreOp::STORE)];
+                let info = vk::RenderingInfo::default()
+                    .render_area(vk::Rect2D {
+                        offset: vk::Offset2D::default(),
+                        extent: self.display_extent,
+                    })
+                    .layer_count(1)
+                    .color_attachments(&colour);
+                d.cmd_begin_rendering(cmd, &info);
+                crate::gpu::pipeline::set_viewport_scissor(&self.device, cmd, self.display_extent);
+            }
+            d.cmd_bind_pipeline(cmd, bind, self.pipeline.raw);
+            d.cmd_bind_descriptor_sets(cmd, bind, self.layout.raw, 0, &[self.set], &[]);
             for (i, t) in self.tiles.iter().enumerate() {
                 let mut t = *t;
                 if only_plane.is_some_and(|p| p != i % planes) {
                     t.gain_ratio = 0.0;
                 }
-                d.cmd_push_constants(
-                    cmd,
-                    self.layout.raw,
-                    vk::ShaderStageFlags::COMPUTE,
-                    0,
-                    bytes_of(&t),
-                );
-                d.cmd_dispatch(cmd, groups(t.size[0] as u32), groups(t.size[1] as u32), 1);
+                d.cmd_push_constants(cmd, self.layout.raw, stages, 0, bytes_of(&t));
+                if self.fragment {
+                    let rect = vk::Rect2D {
+                        offset: vk::Offset2D {
+                            x: t.origin[0],
+                            y: t.origin[1],
+                        },
+                        extent: vk::Extent2D {
+                            width: t.size[0] as u32,
+                            height: t.size[1] as u32,
+                        },
+                    };
+                    d.cmd_set_scissor(cmd, 0, &[rect]);
+                    d.cmd_draw(cmd, 3, 1, 0, 0);
+                } else {
+                    d.cmd_dispatch(cmd, groups(t.size[0] as u32), groups(t.size[1] as u32), 1);
+                }
             }
+            if self.fragment {
+                d.cmd_end_rendering(cmd);
+            }
+        }
+    }
+
+    /// How the display image must be used while this pass records.
+    pub fn display_access(&self) -> crate::gpu::Access {
+        if self.fragment {
+            crate::gpu::Access::ColorAttachmentWrite
+        } else {
+            crate::gpu::Access::ComputeShaderWrite
         }
     }
 }

@@ -141,6 +141,7 @@ impl Renderer {
                 layers: 1,
                 format: display_format(cal.monitor.bits_per_channel),
                 usage: vk::ImageUsageFlags::STORAGE
+                    | vk::ImageUsageFlags::COLOR_ATTACHMENT
                     | vk::ImageUsageFlags::TRANSFER_SRC
                     | vk::ImageUsageFlags::TRANSFER_DST,
             },
@@ -242,7 +243,8 @@ impl Renderer {
         let (colour_prev, depth_prev, display_prev) =
             (self.colour_state, self.depth_state, self.display_state);
         // Final states, for the next frame's barriers and for readbacks.
-        let colour_end = Access::ComputeShaderRead;
+        // Read by the present pass, compute or fragment form.
+        let colour_end = Access::ShaderRead;
         let depth_end = if copy.is_some() {
             Access::TransferRead
         } else if fused {
@@ -268,16 +270,16 @@ impl Renderer {
                 profiler.begin(cmd, "filter")?;
                 f.record(cmd);
                 profiler.end(cmd)?;
-                colour.barrier(cmd, Access::ComputeShaderWrite, Access::ComputeShaderRead);
+                colour.barrier(cmd, Access::ComputeShaderWrite, Access::ShaderRead);
             } else {
-                colour.barrier(cmd, Access::ColorAttachmentWrite, Access::ComputeShaderRead);
+                colour.barrier(cmd, Access::ColorAttachmentWrite, Access::ShaderRead);
             }
-            display.barrier(cmd, display_prev, Access::ComputeShaderWrite);
+            display.barrier(cmd, display_prev, present.display_access());
             profiler.begin(cmd, "present")?;
             present.record(cmd, only_plane);
             profiler.end(cmd)?;
             if let Some(c) = copy {
-                colour.barrier(cmd, Access::ComputeShaderRead, Access::TransferRead);
+                colour.barrier(cmd, Access::ShaderRead, Access::TransferRead);
                 let depth_now = if fused {
                     Access::DepthAttachmentWrite
                 } else {
@@ -287,13 +289,13 @@ impl Renderer {
                 profiler.begin(cmd, "copy")?;
                 c.record(cmd, colour, depth);
                 profiler.end(cmd)?;
-                colour.barrier(cmd, Access::TransferRead, Access::ComputeShaderRead);
+                colour.barrier(cmd, Access::TransferRead, Access::ShaderRead);
             }
             Ok(())
         })?;
         self.colour_state = colour_end;
         self.depth_state = depth_end;
-        self.display_state = Access::ComputeShaderWrite;
+        self.display_state = self.present.display_access();
         let mut t = FrameTimes {
             cpu_ms: start.elapsed().as_secs_f64() * 1e3,
             ..Default::default()
