@@ -10,14 +10,6 @@ use dioptra::render::renderer::{LayerFormat, Placement, RenderOptions};
 use dioptra::scene::{builtin, Scene};
 use glam::{DVec2, Vec3};
 
-fn validating() -> ContextOptions {
-    ContextOptions {
-        validation: true,
-        sync_validation: false,
-        device: None,
-    }
-}
-
 fn opts(
     filter: Option<FilterKind>,
     placement: Placement,
@@ -33,7 +25,7 @@ fn opts(
 }
 
 fn run(cal: &Calibration, scene: &Scene, o: RenderOptions) -> Rendered {
-    let r = render(cal, scene, o, 1, &validating()).expect("render");
+    let r = render(cal, scene, o, 1, &ContextOptions::validating()).expect("render");
     assert_eq!(r.validation_errors, 0);
     r
 }

@@ -3,9 +3,8 @@
 
 use dioptra::calibration::Calibration;
 use dioptra::gpu::context::ContextOptions;
-use dioptra::optics::FilterKind;
 use dioptra::render::headless::render;
-use dioptra::render::renderer::{LayerFormat, Placement, RenderOptions};
+use dioptra::render::renderer::RenderOptions;
 use dioptra::scene::builtin::NAMES;
 use dioptra::scene::obj::load_scene;
 use glam::Vec3;
@@ -85,19 +84,9 @@ fn every_builtin_renders() {
         let r = render(
             &cal,
             &scene,
-            RenderOptions {
-                filter: Some(FilterKind::Tent),
-                placement: Placement::Fused,
-                layer_format: LayerFormat::F16,
-                with_copy: false,
-                views_per_pass: None,
-            },
+            RenderOptions::default(),
             1,
-            &ContextOptions {
-                validation: true,
-                sync_validation: false,
-                device: None,
-            },
+            &ContextOptions::validating(),
         )
         .unwrap_or_else(|e| panic!("{spec}: {e:#}"));
         assert_eq!(r.validation_errors, 0);

@@ -8,12 +8,7 @@ use dioptra::scene::obj::load_scene;
 
 #[test]
 fn texture_path_and_uploads_only_when_called_for() {
-    let ctx = GpuContext::new(&ContextOptions {
-        validation: true,
-        sync_validation: false,
-        device: None,
-    })
-    .unwrap();
+    let ctx = GpuContext::new(&ContextOptions::validating()).unwrap();
     let cal = Calibration::from_toml(
         &std::fs::read_to_string(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny.toml"))
             .unwrap(),

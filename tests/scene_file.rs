@@ -3,21 +3,14 @@
 
 use dioptra::calibration::Calibration;
 use dioptra::gpu::context::ContextOptions;
-use dioptra::optics::FilterKind;
 use dioptra::render::headless::render;
-use dioptra::render::renderer::{LayerFormat, Placement, RenderOptions};
+use dioptra::render::renderer::RenderOptions;
 use dioptra::scene::file::from_toml;
 use dioptra::scene::obj::load_scene;
 use std::path::Path;
 
 fn opts() -> RenderOptions {
-    RenderOptions {
-        filter: Some(FilterKind::Tent),
-        placement: Placement::Fused,
-        layer_format: LayerFormat::F16,
-        with_copy: false,
-        views_per_pass: None,
-    }
+    RenderOptions::default()
 }
 
 #[test]
@@ -31,18 +24,8 @@ fn every_shipped_scene_loads_and_renders() {
             continue;
         }
         let scene = load_scene(p.to_str().unwrap()).unwrap_or_else(|e| panic!("{e:#}"));
-        let r = render(
-            &cal,
-            &scene,
-            opts(),
-            2,
-            &ContextOptions {
-                validation: true,
-                sync_validation: false,
-                device: None,
-            },
-        )
-        .unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
+        let r = render(&cal, &scene, opts(), 2, &ContextOptions::validating())
+            .unwrap_or_else(|e| panic!("{}: {e:#}", p.display()));
         assert_eq!(r.validation_errors, 0);
         let lit = r
             .display

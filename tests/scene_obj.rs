@@ -4,9 +4,8 @@
 
 use dioptra::calibration::Calibration;
 use dioptra::gpu::context::ContextOptions;
-use dioptra::optics::FilterKind;
 use dioptra::render::headless::render;
-use dioptra::render::renderer::{LayerFormat, Placement, RenderOptions};
+use dioptra::render::renderer::RenderOptions;
 use dioptra::scene::obj::{load_mesh, load_model, load_scene};
 use glam::Vec3;
 use std::path::{Path, PathBuf};
@@ -146,19 +145,9 @@ fn cornell_box_and_teapot_render_on_lavapipe() {
         let r = render(
             &cal,
             &scene,
-            RenderOptions {
-                filter: Some(FilterKind::Tent),
-                placement: Placement::Fused,
-                layer_format: LayerFormat::F16,
-                with_copy: false,
-                views_per_pass: None,
-            },
+            RenderOptions::default(),
             1,
-            &ContextOptions {
-                validation: true,
-                sync_validation: false,
-                device: None,
-            },
+            &ContextOptions::validating(),
         )
         .expect("render");
         assert_eq!(r.validation_errors, 0);

@@ -6,7 +6,7 @@ use dioptra::calibration::Calibration;
 use dioptra::gpu::context::ContextOptions;
 use dioptra::optics::FilterKind;
 use dioptra::render::headless::render;
-use dioptra::render::renderer::{LayerFormat, Placement, RenderOptions};
+use dioptra::render::renderer::RenderOptions;
 use dioptra::scene::builtin::fronto_scene;
 
 /// Per layer: (lit pixels, min and max radiance over them, max elsewhere-lit
@@ -16,19 +16,9 @@ fn layer_stats(cal: &Calibration, distance_m: f32) -> Vec<(usize, f32, f32)> {
     let r = render(
         cal,
         &scene,
-        RenderOptions {
-            filter: Some(FilterKind::Tent),
-            placement: Placement::Fused,
-            layer_format: LayerFormat::F16,
-            with_copy: false,
-            views_per_pass: None,
-        },
+        RenderOptions::default(),
         1,
-        &ContextOptions {
-            validation: true,
-            sync_validation: false,
-            device: None,
-        },
+        &ContextOptions::validating(),
     )
     .expect("render");
     assert_eq!(r.validation_errors, 0);

@@ -92,11 +92,6 @@ fn temp(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("dioptra-run-{}-{name}.json", std::process::id()))
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(|a, b| a.total_cmp(b));
-    v[v.len() / 2]
-}
-
 /// Frames presented with zero validation errors under a real compositor,
 /// with FIFO: the statistics cover every frame, and presents are throttled
 /// (an unthrottled loop of this tiny layout would run at hundreds of Hz).

@@ -14,6 +14,15 @@ pub struct ContextOptions {
 }
 
 impl ContextOptions {
+    /// Validation on, any device: what the tests use.
+    pub fn validating() -> Self {
+        ContextOptions {
+            validation: true,
+            sync_validation: false,
+            device: None,
+        }
+    }
+
     /// Validation on in debug builds; `DIOPTRA_VALIDATION=0|1` overrides.
     pub fn from_env(device: Option<String>) -> Self {
         let validation = match std::env::var("DIOPTRA_VALIDATION").as_deref() {
