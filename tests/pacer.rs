@@ -52,7 +52,7 @@ impl Presenter for SimDisplay<'_> {
         self.clock.0.set(self.clock.0.get() + t);
         Ok(t as f64 / 1e6)
     }
-    fn present(&mut self, plan: &FramePlan) -> anyhow::Result<Option<Shown>> {
+    fn present(&mut self, plan: &FramePlan) -> anyhow::Result<Vec<Shown>> {
         let submit = self.clock.now_ns();
         let mut k = self.last_vblank.map_or(0, |v| v + 1);
         while self.vblank(k) < submit || self.skipped.contains(&k) {
@@ -63,11 +63,11 @@ impl Presenter for SimDisplay<'_> {
         let shown = self.vblank(k);
         // As with FIFO: the next image comes back once this one is shown.
         self.clock.0.set(shown);
-        Ok(Some(Shown {
+        Ok(vec![Shown {
             index: plan.index,
             at_ns: shown,
             observed: true,
-        }))
+        }])
     }
 }
 
@@ -223,14 +223,14 @@ fn without_feedback_the_nominal_pacer_counts_periods() {
             self.0 .0.set(self.0 .0.get() + 2_000_000);
             Ok(2.0)
         }
-        fn present(&mut self, plan: &FramePlan) -> anyhow::Result<Option<Shown>> {
+        fn present(&mut self, plan: &FramePlan) -> anyhow::Result<Vec<Shown>> {
             let t = plan.target_ns.max(self.0.now_ns());
             self.0 .0.set(t);
-            Ok(Some(Shown {
+            Ok(vec![Shown {
                 index: plan.index,
                 at_ns: t,
                 observed: true,
-            }))
+            }])
         }
     }
     let clock = SimClock(Cell::new(0));

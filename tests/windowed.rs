@@ -18,6 +18,11 @@ static SERIAL: std::sync::Mutex<()> = std::sync::Mutex::new(());
 
 impl Weston {
     fn start(name: &str) -> Weston {
+        Weston::start_sized(name, [1920, 1200])
+    }
+
+    /// A compositor whose one output is `size` pixels.
+    fn start_sized(name: &str, size: [u32; 2]) -> Weston {
         let serial = SERIAL.lock().unwrap_or_else(|e| e.into_inner());
         let runtime =
             std::env::temp_dir().join(format!("dioptra-xdg-{}-{name}", std::process::id()));
@@ -29,8 +34,8 @@ impl Weston {
         let child = Command::new("weston")
             .args([
                 "--backend=headless-backend.so",
-                "--width=1920",
-                "--height=1200",
+                &format!("--width={}", size[0]),
+                &format!("--height={}", size[1]),
                 &format!("--socket={socket}"),
                 "--idle-time=0",
                 "--no-config",
@@ -95,12 +100,6 @@ fn temp(name: &str) -> PathBuf {
 /// Frames presented with zero validation errors under a real compositor,
 /// with FIFO: the statistics cover every frame, and presents are throttled
 /// (an unthrottled loop of this tiny layout would run at hundreds of Hz).
-///
-/// Not tested yet: that the cadence matches the compositor's period within
-/// 2 %, and that injected stalls are counted exactly. On Mesa's Wayland FIFO
-/// a present only reveals when the previous frame was shown if it had to
-/// wait for it, which a late-starting pacer rarely makes it do; the pacer's
-/// own logic is tested against a simulated display in tests/pacer.rs.
 #[test]
 fn presents_frames_with_fifo_and_no_validation_error() {
     let w = Weston::start("paced");
@@ -124,6 +123,146 @@ fn presents_frames_with_fifo_and_no_validation_error() {
     assert!(
         per_frame_ms > 10.0,
         "not throttled: {per_frame_ms} ms per frame"
+    );
+    std::fs::remove_file(&path).ok();
+}
+
+fn per_frame(s: &serde_json::Value, key: &str) -> Vec<f64> {
+    s["per_frame"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f[key].as_f64().unwrap())
+        .collect()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(|a, b| a.total_cmp(b));
+    v[v.len() / 2]
+}
+
+/// Intervals between the times the compositor says frames were shown (ms).
+fn shown_intervals(s: &serde_json::Value) -> Vec<f64> {
+    per_frame(s, "shown_ns")
+        .windows(2)
+        .map(|w| (w[1] - w[0]) / 1e6)
+        .collect()
+}
+
+/// Weston reports when each frame was shown (wp_presentation). The
+/// compositor's own period is what FIFO gives a client that hands over
+/// frames as fast as it takes them (`--unpaced`); the paced run, which
+/// starts each frame as late as it may, must keep that cadence (median
+/// interval within 2 %), and its period estimate must agree too. The output
+/// is the calibration's monitor size, so the window is that size.
+#[test]
+fn paced_cadence_matches_the_compositor() {
+    let w = Weston::start_sized("cadence", [320, 200]);
+    let fifo = temp("cadence-fifo");
+    let paced = temp("cadence-paced");
+    let f = stats(
+        &w.run(&[
+            "--calibration",
+            &laptop(),
+            "--unpaced",
+            "--frames",
+            "150",
+            "--stats",
+            fifo.to_str().unwrap(),
+        ]),
+        &fifo,
+    );
+    let p = stats(
+        &w.run(&[
+            "--calibration",
+            &laptop(),
+            "--frames",
+            "200",
+            "--stats",
+            paced.to_str().unwrap(),
+        ]),
+        &paced,
+    );
+    assert_eq!(f["feedback"], "presentation_time");
+    assert_eq!(p["feedback"], "presentation_time");
+    let compositor = median(shown_intervals(&f)[10..].to_vec());
+    let cadence = median(shown_intervals(&p)[10..].to_vec());
+    let estimate = p["refresh_period_ms"].as_f64().unwrap();
+    eprintln!(
+        "compositor {compositor:.3} ms, paced {cadence:.3} ms, estimate {estimate:.3} ms; missed {} / {}",
+        f["missed_frames"], p["missed_frames"]
+    );
+    assert!(
+        (cadence / compositor - 1.0).abs() < 0.02,
+        "paced median interval {cadence} ms vs the compositor's {compositor} ms"
+    );
+    assert!(
+        (estimate / compositor - 1.0).abs() < 0.02,
+        "period estimate {estimate} ms vs the compositor's {compositor} ms"
+    );
+    // Paced frames start later than FIFO alone would make them: the wake-up
+    // is closer to the display time.
+    let latency = |s: &serde_json::Value| {
+        median(
+            per_frame(s, "shown_ns")
+                .iter()
+                .zip(per_frame(s, "wake_ns"))
+                .skip(10)
+                .map(|(s, w)| (s - w) / 1e6)
+                .collect(),
+        )
+    };
+    assert!(
+        latency(&p) < latency(&f),
+        "paced wake-to-shown {} ms, unpaced {} ms",
+        latency(&p),
+        latency(&f)
+    );
+    std::fs::remove_file(&fifo).ok();
+    std::fs::remove_file(&paced).ok();
+}
+
+/// Stalls injected into rendering (whole refresh periods, as the pacer
+/// estimates them when the frame starts) are counted exactly: the stalled
+/// frame is handed over that many refreshes after its deadline, and the
+/// viewer saw at least that many repeated refreshes (more only if the
+/// compositor was late as well). Every total in the statistics is the sum
+/// of the per-frame records.
+#[test]
+fn injected_stalls_are_counted_exactly() {
+    let w = Weston::start_sized("stalls", [320, 200]);
+    let path = temp("stalls");
+    let s = stats(
+        &w.run(&[
+            "--calibration",
+            &laptop(),
+            "--frames",
+            "200",
+            "--inject-stall",
+            "70:2p",
+            "--inject-stall",
+            "140:3p",
+            "--stats",
+            path.to_str().unwrap(),
+        ]),
+        &path,
+    );
+    let frames = s["per_frame"].as_array().unwrap();
+    let at = |i: usize, key: &str| frames[i][key].as_u64().unwrap();
+    assert_eq!(at(70, "index"), 70);
+    assert_eq!(at(70, "late_refreshes"), 2, "{}", frames[70]);
+    assert_eq!(at(140, "late_refreshes"), 3, "{}", frames[140]);
+    assert!(at(70, "missed") >= 2, "{}", frames[70]);
+    assert!(at(140, "missed") >= 3, "{}", frames[140]);
+    let sum = |key: &str| frames.iter().map(|f| f[key].as_u64().unwrap()).sum::<u64>();
+    assert_eq!(s["missed_frames"].as_u64().unwrap(), sum("missed"));
+    assert_eq!(
+        s["missed_by_render"].as_u64().unwrap(),
+        sum("late_refreshes")
+    );
+    eprintln!(
+        "missed {} ({} by rendering), injected 5",
+        s["missed_frames"], s["missed_by_render"]
     );
     std::fs::remove_file(&path).ok();
 }

@@ -3,6 +3,7 @@
 use crate::display::clock::{Clock, SystemClock};
 use crate::display::driver::FrameLoop;
 use crate::display::pacer::{Feedback, Pacer, PacerConfig};
+use crate::display::presentation_time::PresentationFeedback;
 use crate::display::sequential::sync_line;
 use crate::display::stats::RunStats;
 use crate::display::window::{monitor_refresh_hz, WindowEvents, WindowPresenter, WindowWanted};
@@ -50,9 +51,14 @@ pub struct RunArgs {
     /// Sequential mode: a line per frame naming the plane, to this file or FIFO (`-`: stdout).
     #[arg(long)]
     pub sync_out: Option<PathBuf>,
-    /// Inject a render stall: FRAME:MS (repeatable), for testing miss counting.
+    /// Inject a render stall: FRAME:MS, or FRAME:Np for N refresh periods
+    /// (as estimated when that frame starts); repeatable, for testing miss counting.
     #[arg(long, value_parser = parse_stall)]
-    pub inject_stall: Vec<(u64, f64)>,
+    pub inject_stall: Vec<(u64, Stall)>,
+    /// Start every frame at once and let FIFO alone hold it back: measures
+    /// the display's own cadence.
+    #[arg(long)]
+    pub unpaced: bool,
     /// Resize the window on each of the first N frames (windowed), for robustness tests.
     #[arg(long, default_value_t = 0)]
     pub resize_storm: u32,
@@ -60,14 +66,31 @@ pub struct RunArgs {
     pub device: Option<String>,
 }
 
-fn parse_stall(s: &str) -> Result<(u64, f64), String> {
-    let (f, ms) = s.split_once(':').ok_or("expected FRAME:MS")?;
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Stall {
+    Ms(f64),
+    Periods(f64),
+}
+
+fn parse_stall(s: &str) -> Result<(u64, Stall), String> {
+    let (f, v) = s.split_once(':').ok_or("expected FRAME:MS or FRAME:Np")?;
     let f = f.parse().map_err(|_| format!("bad frame '{f}'"))?;
-    let ms: f64 = ms.parse().map_err(|_| format!("bad milliseconds '{ms}'"))?;
-    if !(ms.is_finite() && ms >= 0.0) {
-        return Err(format!("bad milliseconds '{ms}'"));
+    let (num, periods) = match v.strip_suffix('p') {
+        Some(n) => (n, true),
+        None => (v, false),
+    };
+    let x: f64 = num.parse().map_err(|_| format!("bad duration '{v}'"))?;
+    if !(x.is_finite() && x >= 0.0) {
+        return Err(format!("bad duration '{v}'"));
     }
-    Ok((f, ms))
+    Ok((
+        f,
+        if periods {
+            Stall::Periods(x)
+        } else {
+            Stall::Ms(x)
+        },
+    ))
 }
 
 pub fn run(a: &RunArgs) -> Result<()> {
@@ -134,8 +157,18 @@ pub fn run(a: &RunArgs) -> Result<()> {
         };
         let renderer = Renderer::new(&ctx.device, &cal, &scene, options)?;
         let size = events.size.map(|s| [s.width, s.height]).unwrap_or([1, 1]);
-        let mut presenter = WindowPresenter::new(renderer, surface, size, &clock)?;
-        presenter.stalls = a.inject_stall.iter().copied().collect();
+        let feedback = PresentationFeedback::new(window.as_ref())?;
+        let feedback_kind = if feedback.is_some() {
+            Feedback::PresentationTime
+        } else {
+            Feedback::Cadence
+        };
+        let mut presenter = WindowPresenter::new(renderer, surface, size, &clock, feedback)?;
+        for &(f, stall) in &a.inject_stall {
+            if let Stall::Ms(ms) = stall {
+                presenter.stalls.insert(f, ms);
+            }
+        }
         let mut pacer = Pacer::new(PacerConfig::new((1e9 / nominal_hz) as u64));
         let mut sync: Option<Box<dyn Write>> = match &a.sync_out {
             None => None,
@@ -152,6 +185,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
         let planes = a.sequential.then_some(cal.planes.len());
         let mut records = Vec::new();
         let mut frame_loop = FrameLoop::default();
+        frame_loop.unpaced = a.unpaced;
         while a.frames.is_none_or(|n| (records.len() as u64) < n) {
             event_loop.pump_app_events(Some(Duration::ZERO), &mut events);
             if events.close {
@@ -161,6 +195,11 @@ pub fn run(a: &RunArgs) -> Result<()> {
                 bail!(e);
             }
             let frame = records.len() as u64 + frame_loop.pending() as u64;
+            for &(f, stall) in &a.inject_stall {
+                if let (true, Stall::Periods(n)) = (f == frame, stall) {
+                    presenter.stalls.insert(f, n * pacer.period_ns() / 1e6);
+                }
+            }
             if (frame as u32) < a.resize_storm {
                 let k = frame as u32;
                 let want = winit::dpi::PhysicalSize::new(320 + 37 * (k % 17), 200 + 23 * (k % 11));
@@ -188,7 +227,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
                     writeln!(
                         out,
                         "{}",
-                        sync_line(rec.index, rec.target_ns, p, &cal.planes[p].name)
+                        sync_line(rec.index, rec.target_refresh, p, &cal.planes[p].name)
                     )
                     .context("--sync-out")?;
                 }
@@ -212,7 +251,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
         if a.hud {
             eprintln!();
         }
-        let stats = RunStats::new(&records, pacer.period_ns(), Feedback::Cadence, a.sequential);
+        let stats = RunStats::new(&records, pacer.period_ns(), feedback_kind, a.sequential);
         println!(
             "{}; swapchain (re)created {} times",
             stats.one_line(),

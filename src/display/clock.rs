@@ -39,3 +39,15 @@ impl Clock for SystemClock {
         }
     }
 }
+
+/// Now on the system clock `clk_id` (a `clockid_t`, as the compositor names
+/// its presentation clock), in ns; `None` if there is no such clock.
+pub fn clock_id_now_ns(clk_id: u32) -> Option<u64> {
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
+    // Safety: ts is a valid out pointer.
+    let rc = unsafe { libc::clock_gettime(clk_id as libc::clockid_t, &mut ts) };
+    (rc == 0).then(|| ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64)
+}

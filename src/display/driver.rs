@@ -11,10 +11,11 @@ use anyhow::Result;
 pub trait Presenter {
     /// Renders the frame (for `plane` in sequential mode); returns GPU ms.
     fn render(&mut self, plan: &FramePlan, plane: Option<usize>) -> Result<f64>;
-    /// Submits it for presentation. Returns what is known by then of an
-    /// earlier or this frame: a FIFO queue on Wayland learns of frame n only
-    /// when presenting frame n + 1, and only then if that present had to wait.
-    fn present(&mut self, plan: &FramePlan) -> Result<Option<Shown>>;
+    /// Submits it for presentation. Returns what became known by then of
+    /// earlier frames (or this one), in presentation order: the compositor's
+    /// feedback, or, without it, a FIFO queue on Wayland learns of frame n
+    /// only when presenting frame n + 1, and only then if that present had to wait.
+    fn present(&mut self, plan: &FramePlan) -> Result<Vec<Shown>>;
 }
 
 /// What the presenter learnt of a frame's display.
@@ -40,6 +41,7 @@ struct Pending {
     plan: FramePlan,
     wake: u64,
     submit: u64,
+    commit: u64,
     gpu_ms: f64,
     plane: Option<usize>,
 }
@@ -49,6 +51,9 @@ struct Pending {
 pub struct FrameLoop {
     pending: Vec<Pending>,
     next_index: u64,
+    /// Start each frame at once, as fast as FIFO takes them (to measure the
+    /// display's own cadence, or for a scene slower than a period anyway).
+    pub unpaced: bool,
 }
 
 impl FrameLoop {
@@ -61,30 +66,35 @@ impl FrameLoop {
         presenter: &mut dyn Presenter,
         sequential_planes: Option<usize>,
     ) -> Result<Vec<FrameRecord>> {
-        let probe = self.next_index % PROBE_EVERY == PROBE_EVERY - 1;
+        // Probes measure a display that reports nothing; feedback makes them needless.
+        let probe = !pacer.exact() && self.next_index % PROBE_EVERY == PROBE_EVERY - 1;
         self.next_index += 1;
         let plan = pacer.plan_probe(clock.now_ns(), probe);
-        clock.sleep_until_ns(plan.wake_ns);
+        if !self.unpaced {
+            clock.sleep_until_ns(plan.wake_ns);
+        }
         let wake = clock.now_ns();
         let plane = sequential_planes.map(|n| plane_for_refresh(plan.target_refresh, n));
         let gpu_ms = presenter.render(&plan, plane)?;
         let submit = clock.now_ns();
-        let feedback = presenter.present(&plan)?;
+        let shown = presenter.present(&plan)?;
+        let commit = clock.now_ns();
         self.pending.push(Pending {
             plan,
             wake,
             submit,
+            commit,
             gpu_ms,
             plane,
         });
         let mut done = Vec::new();
-        if let Some(fb) = feedback {
+        for fb in shown {
             // Earlier frames were shown too, unobserved.
             while let Some(pos) = self.pending.iter().position(|p| p.plan.index <= fb.index) {
                 let p = self.pending.remove(pos);
                 let observed = fb.observed && p.plan.index == fb.index;
                 let outcome = if observed {
-                    pacer.presented(&p.plan, p.submit - p.wake, fb.at_ns)
+                    pacer.presented(&p.plan, p.submit - p.wake, p.submit, fb.at_ns)
                 } else {
                     pacer.presented_unobserved(&p.plan, p.submit - p.wake, p.submit)
                 };
@@ -93,9 +103,13 @@ impl FrameLoop {
                     index: p.plan.index,
                     wake_ns: p.wake,
                     submit_ns: p.submit,
+                    commit_ns: p.commit,
                     target_ns: p.plan.target_ns,
                     shown_ns: shown,
                     missed: outcome.missed,
+                    late_refreshes: outcome.late_refreshes,
+                    target_refresh: p.plan.target_refresh,
+                    shown_refresh: outcome.shown_refresh,
                     cpu_ms: (p.submit - p.wake) as f64 / 1e6,
                     gpu_ms: p.gpu_ms,
                     plane: p.plane,

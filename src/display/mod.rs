@@ -4,6 +4,7 @@
 pub mod clock;
 pub mod driver;
 pub mod pacer;
+pub mod presentation_time;
 pub mod sequential;
 pub mod stats;
 pub mod window;

@@ -9,11 +9,28 @@
 //! nominal rate, so the same logic serves present feedback, the cadence at
 //! which presents return, or no feedback at all (nominal, re-anchored).
 //!
+//! With exact feedback the pacer also learns the *deadline*: how long after
+//! a refresh a frame may still be handed over and make the next one. A
+//! compositor latches well before it reports a frame shown (Weston's
+//! headless backend composes about 9 ms after a refresh and reports the
+//! frame some 16 ms later), a bare display just before its vblank. The
+//! deadline is bracketed: every frame that made the next refresh proves one
+//! lower bound, every frame that missed it although handed over within the
+//! period proves an upper bound, and the period itself is one. Frames aim at
+//! the refresh itself until a frame misses, then at the latest recent
+//! hand-over that made it (never closer than two margin steps to a miss,
+//! and at worst right at the previous refresh, which is always safe on FIFO:
+//! the present waits there), and now and then one probes halfway up the
+//! bracket until it is narrower than two margin steps; from then on no
+//! frame misses for the deadline's sake. Missed
+//! refreshes are counted as the viewer sees them: refreshes that showed the
+//! previous frame again.
+//!
 //! The estimate is robust to a nominal rate that is simply wrong (Weston's
 //! headless output reports 60 Hz and repaints every 25 ms): frames are never
 //! shown faster than the display refreshes, so the lower quartile of recent
 //! intervals is one period as long as a quarter of the frames are on time;
-//! the period is the mean of the intervals within 25 % of it.
+//! the period is the median of the intervals within 10 % of it.
 
 use crate::stats::median;
 use std::collections::VecDeque;
@@ -25,6 +42,8 @@ pub enum Feedback {
     PresentWait,
     /// VK_GOOGLE_display_timing: actual present times.
     DisplayTiming,
+    /// The Wayland compositor's wp_presentation feedback: when each frame was shown.
+    PresentationTime,
     /// The cadence at which the presentation engine hands images back.
     Cadence,
     /// Nothing observed: count nominal periods.
@@ -66,6 +85,9 @@ pub struct FramePlan {
     pub target_ns: u64,
     /// Refresh count of the target, from the first observed present.
     pub target_refresh: u64,
+    /// After this a frame handed over surely misses its target (the upper end
+    /// of the deadline bracket; it aims earlier).
+    pub deadline_ns: u64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -78,6 +100,9 @@ pub struct FrameOutcome {
     pub late_ns: i64,
     /// Refresh count of the one that showed it.
     pub shown_refresh: u64,
+    /// Refreshes by which the hand-over missed the frame's deadline: the
+    /// part of `missed` that rendering caused (the rest is the display's).
+    pub late_refreshes: u32,
 }
 
 pub struct Pacer {
@@ -94,7 +119,21 @@ pub struct Pacer {
     last_planned: Option<u64>,
     /// Whether the last frame's display time was observed.
     last_exact: bool,
+    /// The deadline bracket, as offsets after the previous refresh (see the
+    /// module comment): latest hand-over that made the next refresh, earliest
+    /// one within the period that missed it.
+    /// (Hand-overs that made it: the recent ones, so that one the
+    /// compositor happened to take late is forgotten.)
+    deadline_hits: VecDeque<f64>,
+    deadline_hi: Option<f64>,
+    /// Frames on time since the last probe of the deadline.
+    since_probe: u32,
+    /// Whether any frame's display time was reported exactly.
+    seen_exact: bool,
 }
+
+/// On-time frames between two probes of the deadline.
+const PROBE_DEADLINE_EVERY: u32 = 4;
 
 impl Pacer {
     pub fn new(cfg: PacerConfig) -> Self {
@@ -108,7 +147,59 @@ impl Pacer {
             next_index: 0,
             last_planned: None,
             last_exact: false,
+            deadline_hits: VecDeque::new(),
+            deadline_hi: None,
+            since_probe: 0,
+            seen_exact: false,
         }
+    }
+
+    /// The bracket on the deadline (ns after a refresh), if measured.
+    pub fn deadline_ns(&self) -> Option<(f64, f64)> {
+        self.seen_exact.then(|| {
+            let Some(hi) = self.deadline_hi.map(|hi| hi.min(self.period_ns)) else {
+                // No frame has missed for lateness: assume the display takes
+                // a frame until its refresh, until one proves otherwise.
+                return (self.period_ns, self.period_ns);
+            };
+            // Never aim closer than two margin steps to a proven miss.
+            let step = self.cfg.margin_step * self.period_ns;
+            let lo = self
+                .deadline_hits
+                .iter()
+                .copied()
+                .fold(0.0, f64::max)
+                .min(hi - 2.0 * step);
+            (lo, hi)
+        })
+    }
+
+    /// How long before its target refresh the next frame is to be handed
+    /// over: the period less the deadline aimed at (a probe now and then).
+    /// Zero without exact feedback, where nothing can be learnt.
+    /// Also how long before the target the deadline surely is (the upper
+    /// end of the bracket), by which lateness is judged.
+    fn next_lead_ns(&mut self) -> (f64, f64) {
+        let Some((lo, hi)) = self.deadline_ns() else {
+            return (0.0, 0.0);
+        };
+        let step = self.cfg.margin_step * self.period_ns;
+        let aim = if self.since_probe >= PROBE_DEADLINE_EVERY && hi - lo > 2.0 * step {
+            self.since_probe = 0;
+            0.5 * (lo + hi)
+        } else {
+            lo
+        };
+        (
+            (self.period_ns - aim).max(0.0),
+            (self.period_ns - hi).max(0.0),
+        )
+    }
+
+    /// Whether the last frame's display time was reported by the display
+    /// (else it was inferred, and probes are needed to measure it).
+    pub fn exact(&self) -> bool {
+        self.last_exact
     }
 
     pub fn period_ns(&self) -> f64 {
@@ -116,14 +207,14 @@ impl Pacer {
     }
 
     /// Budget for rendering: the slowest of the recent frames, ignoring
-    /// one-off stalls (over 3x the median), plus the margin.
+    /// one-off stalls (over twice the median), plus the margin.
     pub fn budget_ns(&self) -> f64 {
         let m = median(self.render_ns.iter().map(|&v| v as f64));
         let slowest = self
             .render_ns
             .iter()
             .map(|&v| v as f64)
-            .filter(|&v| v <= 3.0 * m)
+            .filter(|&v| v <= 2.0 * m)
             .fold(0.0, f64::max);
         slowest + self.margin_ns + self.cfg.safety_ns as f64
     }
@@ -143,13 +234,15 @@ impl Pacer {
     pub fn plan(&mut self, now: u64) -> FramePlan {
         let index = self.next_index;
         self.next_index += 1;
-        let budget = self.budget_ns();
+        let (lead, sure_lead) = self.next_lead_ns();
+        let budget = self.budget_ns() + lead;
         match self.anchor {
             None => FramePlan {
                 index,
                 wake_ns: now,
                 target_ns: now + budget as u64,
                 target_refresh: 0,
+                deadline_ns: now + (budget - sure_lead) as u64,
             },
             Some((at, refresh)) => {
                 // The first refresh after the anchor that a frame started now can make.
@@ -166,6 +259,7 @@ impl Pacer {
                     wake_ns: ((target - budget).max(now as f64)) as u64,
                     target_ns: target as u64,
                     target_refresh: refresh + k,
+                    deadline_ns: (target - sure_lead).max(0.0) as u64,
                 }
             }
         }
@@ -200,6 +294,7 @@ impl Pacer {
             interval_ns: interval,
             late_ns: shown as i64 - plan.target_ns as i64,
             shown_refresh,
+            late_refreshes: missed,
         }
     }
 
@@ -219,8 +314,15 @@ impl Pacer {
         }
     }
 
-    /// The frame planned as `plan` took `render_ns` to render and was shown at `shown_ns`.
-    pub fn presented(&mut self, plan: &FramePlan, render_ns: u64, shown_ns: u64) -> FrameOutcome {
+    /// The frame planned as `plan` took `render_ns` to render, was handed to
+    /// the presentation engine at `commit_ns` and shown at `shown_ns`.
+    pub fn presented(
+        &mut self,
+        plan: &FramePlan,
+        render_ns: u64,
+        commit_ns: u64,
+        shown_ns: u64,
+    ) -> FrameOutcome {
         self.record_render(render_ns);
         let late = shown_ns as i64 - plan.target_ns as i64;
         let (interval, shown_refresh) = match self.anchor {
@@ -243,12 +345,32 @@ impl Pacer {
         // was meant for made that refresh: the prediction's phase was off, and
         // the new anchor corrects it. (Monado's 0.5 ms rule holds when the
         // target is the true vblank, which feedback-poor presents cannot give.)
-        let missed = if self.anchor.is_some() && late > self.cfg.miss_slack_ns as i64 {
+        let late_by = if self.anchor.is_some() && late > self.cfg.miss_slack_ns as i64 {
             (late as f64 / self.period_ns).round() as u32
         } else {
             0
         };
-        self.adjust_margin(missed);
+        // Missed: refreshes that showed the previous frame again (Granite's
+        // round(interval / period) - 1), when both frames were observed. A
+        // frame planned for a later refresh (it could not make the next) or
+        // one after a late frame (its target was planned on the old phase)
+        // is then counted as what the viewer saw.
+        let missed = match (self.anchor, self.last_exact) {
+            (Some((_, refresh)), true) => (shown_refresh - refresh - 1) as u32,
+            _ => late_by,
+        };
+        if let (Some((at, _)), true) = (self.anchor, self.last_exact) {
+            self.learn_deadline(shown_ns - at, commit_ns, at);
+        }
+        // Rendering's part of the miss: refreshes it surely missed by lateness.
+        let late_refreshes = if commit_ns > plan.deadline_ns {
+            ((commit_ns - plan.deadline_ns) as f64 / self.period_ns).ceil() as u32
+        } else {
+            0
+        }
+        .min(missed);
+        self.seen_exact = true;
+        self.adjust_margin(late_by.max(late_refreshes));
         self.anchor = Some((shown_ns, shown_refresh));
         self.last_exact = true;
         FrameOutcome {
@@ -256,20 +378,40 @@ impl Pacer {
             interval_ns: interval,
             late_ns: late,
             shown_refresh,
+            late_refreshes,
         }
     }
 }
 
 impl Pacer {
+    /// Brackets the deadline with a frame handed over at `commit_ns` that
+    /// was shown `interval_ns` after the previous frame, shown at `prev_ns`.
+    /// Only an interval of about one period is a hit: a compositor that
+    /// went idle restarts its cycle on the late frame (Weston: 1.3 to 1.5
+    /// periods), which rounds to one refresh but was late all the same.
+    fn learn_deadline(&mut self, interval_ns: u64, commit_ns: u64, prev_ns: u64) {
+        let x = commit_ns as f64 - prev_ns as f64;
+        if (interval_ns as f64) < 1.2 * self.period_ns {
+            self.deadline_hits.push_back(x);
+            if self.deadline_hits.len() > self.cfg.history {
+                self.deadline_hits.pop_front();
+            }
+            self.since_probe += 1;
+        } else if (0.0..self.period_ns).contains(&x) {
+            // Handed over within the period and still not shown at the next
+            // refresh: too late (or the display skipped one: then this is
+            // merely cautious).
+            self.deadline_hi = Some(self.deadline_hi.map_or(x, |hi| hi.min(x)));
+            self.since_probe = 0;
+        }
+    }
+
     fn estimate_period(&self) -> f64 {
         let mut v: Vec<f64> = self.intervals.iter().copied().collect();
         v.sort_by(|a, b| a.total_cmp(b));
         let q25 = v[v.len() / 4];
-        let near: Vec<f64> = v
-            .iter()
-            .copied()
-            .filter(|&i| (i - q25).abs() <= 0.25 * q25)
-            .collect();
-        near.iter().sum::<f64>() / near.len() as f64
+        // Within 10 %: a compositor restarting its cycle on a late frame
+        // gives 1.2 to 1.5 periods, which must not pull the estimate up.
+        median(v.iter().copied().filter(|&i| (i - q25).abs() <= 0.1 * q25))
     }
 }

@@ -9,12 +9,21 @@ pub struct FrameRecord {
     pub index: u64,
     pub wake_ns: u64,
     pub submit_ns: u64,
+    /// When vkQueuePresentKHR returned (FIFO may hold it until a refresh).
+    pub commit_ns: u64,
     pub target_ns: u64,
     /// When the frame became visible (feedback or observed cadence).
     pub shown_ns: u64,
+    /// Refreshes before this frame that showed the previous one again.
     pub missed: u32,
+    /// Refreshes by which it was handed over after its deadline (rendering's part of `missed`).
+    pub late_refreshes: u32,
     pub cpu_ms: f64,
     pub gpu_ms: f64,
+    /// Refresh counts (from the first frame shown) of the target and of the
+    /// refresh that showed it.
+    pub target_refresh: u64,
+    pub shown_refresh: u64,
     /// Sequential mode: the plane this frame showed.
     pub plane: Option<usize>,
     /// Whether `shown_ns` was observed (else predicted from the submit time).
@@ -51,7 +60,12 @@ impl Summary3 {
 #[derive(Clone, Debug, Serialize)]
 pub struct RunStats {
     pub frames: usize,
+    /// Refreshes that showed the previous frame again.
     pub missed_frames: u64,
+    /// Of those, the ones rendering caused (frames handed over after their deadline).
+    pub missed_by_render: u64,
+    /// Intervals over 1.1 periods (Granite's hitches): late frames, counted or not.
+    pub hitches: usize,
     pub refresh_period_ms: f64,
     pub interval_ms: Summary3,
     /// Intervals between shown frames in refresh periods: "1", "2", "3", "4+".
@@ -92,6 +106,8 @@ impl RunStats {
         RunStats {
             frames: frames.len(),
             missed_frames: missed,
+            missed_by_render: frames.iter().map(|f| f.late_refreshes as u64).sum(),
+            hitches: intervals.iter().filter(|&&i| i > 1.1 * period_ms).count(),
             refresh_period_ms: period_ms,
             interval_ms: Summary3::of(&intervals),
             interval_histogram: hist,
@@ -104,9 +120,11 @@ impl RunStats {
 
     pub fn one_line(&self) -> String {
         format!(
-            "{} frames, {} missed; period {:.2} ms; interval median {:.2} p95 {:.2} max {:.2} ms; cpu median {:.2} ms, gpu median {:.2} ms",
+            "{} frames, {} missed ({} by rendering), {} hitches; period {:.2} ms; interval median {:.2} p95 {:.2} max {:.2} ms; cpu median {:.2} ms, gpu median {:.2} ms",
             self.frames,
             self.missed_frames,
+            self.missed_by_render,
+            self.hitches,
             self.refresh_period_ms,
             self.interval_ms.median,
             self.interval_ms.p95,

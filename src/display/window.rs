@@ -5,6 +5,7 @@
 use super::clock::Clock;
 use super::driver::{Presenter, Shown};
 use super::pacer::FramePlan;
+use super::presentation_time::{FrameFeedback, PresentationFeedback};
 use crate::gpu::surface::Surface;
 use crate::gpu::swapchain::{Acquired, Swapchain};
 use crate::gpu::Device;
@@ -125,6 +126,8 @@ pub struct WindowPresenter<'a> {
     start_ns: u64,
     /// Extra render time injected at these frames (ms), for tests of miss counting.
     pub stalls: BTreeMap<u64, f64>,
+    /// The compositor's word on when each frame was shown, where it gives it.
+    feedback: Option<PresentationFeedback>,
     device: Arc<Device>,
 }
 
@@ -134,6 +137,7 @@ impl<'a> WindowPresenter<'a> {
         surface: Surface,
         size: [u32; 2],
         clock: &'a dyn Clock,
+        feedback: Option<PresentationFeedback>,
     ) -> Result<Self> {
         let device = renderer.device().clone();
         let pool_info = vk::CommandPoolCreateInfo::default()
@@ -167,6 +171,7 @@ impl<'a> WindowPresenter<'a> {
             clock,
             start_ns: clock.now_ns(),
             stalls: BTreeMap::new(),
+            feedback,
             device,
         };
         p.recreate()?;
@@ -205,50 +210,9 @@ impl<'a> WindowPresenter<'a> {
         self.size[0] > 0 && self.size[1] > 0
     }
 
-    fn acquire(&mut self) -> Result<()> {
-        for _ in 0..8 {
-            let sc = self.swapchain.as_mut().context("no swapchain")?;
-            match sc.acquire()? {
-                Acquired::Image {
-                    index,
-                    wait,
-                    suboptimal: false,
-                } => {
-                    self.acquired = Some((index, wait));
-                    return Ok(());
-                }
-                Acquired::Image {
-                    index,
-                    wait,
-                    suboptimal: true,
-                } => {
-                    // Usable now; recreate after presenting it.
-                    self.acquired = Some((index, wait));
-                    return Ok(());
-                }
-                Acquired::OutOfDate => self.recreate()?,
-            }
-        }
-        anyhow::bail!("the swapchain stays out of date")
-    }
-}
-
-impl Presenter for WindowPresenter<'_> {
-    fn render(&mut self, plan: &FramePlan, plane: Option<usize>) -> Result<f64> {
-        if self.acquired.is_none() {
-            self.acquire()?;
-        }
-        // Animate for the moment the frame is meant to be seen.
-        let t = plan.target_ns.saturating_sub(self.start_ns) as f64 / 1e9;
-        let times = self.renderer.frame_for(plane, Some(t))?;
-        if let Some(ms) = self.stalls.get(&plan.index) {
-            std::thread::sleep(std::time::Duration::from_secs_f64(ms / 1e3));
-        }
-        Ok(times.gpu_ms)
-    }
-
-    fn present(&mut self, plan: &FramePlan) -> Result<Option<Shown>> {
-        let (index, wait) = self.acquired.take().context("no image acquired")?;
+    /// Copies the display image into the acquired swapchain image and waits.
+    fn blit(&mut self) -> Result<()> {
+        let (index, wait) = self.acquired.context("no image acquired")?;
         let sc = self.swapchain.as_ref().context("no swapchain")?;
         let (image, extent, signal) = (
             sc.images[index as usize],
@@ -290,24 +254,109 @@ impl Presenter for WindowPresenter<'_> {
                 .context("vkWaitForFences")?;
             d.reset_fences(&[self.fence]).context("vkResetFences")?;
         }
+        Ok(())
+    }
+
+    fn acquire(&mut self) -> Result<()> {
+        for _ in 0..8 {
+            let sc = self.swapchain.as_mut().context("no swapchain")?;
+            match sc.acquire()? {
+                Acquired::Image {
+                    index,
+                    wait,
+                    suboptimal: false,
+                } => {
+                    self.acquired = Some((index, wait));
+                    return Ok(());
+                }
+                Acquired::Image {
+                    index,
+                    wait,
+                    suboptimal: true,
+                } => {
+                    // Usable now; recreate after presenting it.
+                    self.acquired = Some((index, wait));
+                    return Ok(());
+                }
+                Acquired::OutOfDate => self.recreate()?,
+            }
+        }
+        anyhow::bail!("the swapchain stays out of date")
+    }
+}
+
+impl Presenter for WindowPresenter<'_> {
+    fn render(&mut self, plan: &FramePlan, plane: Option<usize>) -> Result<f64> {
+        if self.acquired.is_none() {
+            self.acquire()?;
+        }
+        // Animate for the moment the frame is meant to be seen.
+        let t = plan.target_ns.saturating_sub(self.start_ns) as f64 / 1e9;
+        let times = self.renderer.frame_for(plane, Some(t))?;
+        if let Some(ms) = self.stalls.get(&plan.index) {
+            std::thread::sleep(std::time::Duration::from_secs_f64(ms / 1e3));
+        }
+        // The copy into the swapchain image is part of the frame's budget:
+        // only vkQueuePresentKHR is left for `present`.
+        self.blit()?;
+        Ok(times.gpu_ms)
+    }
+
+    fn present(&mut self, plan: &FramePlan) -> Result<Vec<Shown>> {
+        let (index, _) = self.acquired.take().context("no image acquired")?;
+        if let Some(fb) = self.feedback.as_mut() {
+            fb.request(plan.index);
+        }
         let before = self.clock.now_ns();
         let ok = self.swapchain.as_ref().unwrap().present(index)?;
-        // FIFO on Wayland (Mesa): the present waits for the frame callback of
-        // the previous one. If it had to wait, its return is when the
-        // previous frame was shown; if not, that frame was already shown.
         let now = self.clock.now_ns();
-        let waited = now - before > 1_000_000;
-        let feedback = self.last_presented.map(|i| Shown {
-            index: i,
-            at_ns: now,
-            observed: waited,
-        });
+        let shown = match self.feedback.as_mut() {
+            Some(fb) => {
+                let clk = fb.clock_id();
+                let frames = fb.poll()?;
+                // The compositor's clock to ours, sampled now (both monotonic).
+                let offset = clk
+                    .and_then(super::clock::clock_id_now_ns)
+                    .map(|theirs| self.clock.now_ns() as i128 - theirs as i128);
+                frames
+                    .into_iter()
+                    .map(|f| match (f, offset) {
+                        (FrameFeedback::Presented { index, at_ns, .. }, Some(off)) => Shown {
+                            index,
+                            at_ns: (at_ns as i128 + off).max(0) as u64,
+                            observed: true,
+                        },
+                        (FrameFeedback::Presented { index, .. }, None)
+                        | (FrameFeedback::Discarded { index }, _) => Shown {
+                            index,
+                            at_ns: now,
+                            observed: false,
+                        },
+                    })
+                    .collect()
+            }
+            None => {
+                // FIFO on Wayland (Mesa): the present waits for the frame
+                // callback of the previous one. If it had to wait, its return
+                // is when the previous frame was shown; if not, that frame was
+                // already shown.
+                let waited = now - before > 1_000_000;
+                self.last_presented
+                    .map(|i| Shown {
+                        index: i,
+                        at_ns: now,
+                        observed: waited,
+                    })
+                    .into_iter()
+                    .collect()
+            }
+        };
         self.last_presented = Some(plan.index);
         if !ok {
             self.recreate()?;
         }
         self.acquire()?;
-        Ok(feedback)
+        Ok(shown)
     }
 }
 
