@@ -251,3 +251,127 @@ fn without_feedback_the_nominal_pacer_counts_periods() {
     let last = frames.last().unwrap();
     assert!(((last.shown_ns - frames[1].shown_ns) as f64 / PERIOD as f64 - 98.0).abs() < 1e-3);
 }
+
+/// A compositor like Weston's: vblank k at phase + k * period; a frame
+/// handed over at t is composed at the first vblank whose compose time (the
+/// previous vblank plus `deadline`) is at or after t, and reported shown at
+/// that vblank. FIFO: presenting a frame waits until the previous one was
+/// composed (its frame callback). Feedback arrives once a frame is shown.
+struct SimCompositor<'a> {
+    clock: &'a SimClock,
+    phase: u64,
+    period: u64,
+    deadline: u64,
+    render_ns: u64,
+    stalls: BTreeMap<u64, u64>,
+    /// (frame, vblank) of frames handed over, in order.
+    queued: Vec<(u64, u64)>,
+    reported: usize,
+}
+
+impl SimCompositor<'_> {
+    fn vblank(&self, k: u64) -> u64 {
+        self.phase + k * self.period
+    }
+    fn composed(&self, k: u64) -> u64 {
+        self.vblank(k - 1) + self.deadline
+    }
+}
+
+impl Presenter for SimCompositor<'_> {
+    fn render(&mut self, plan: &FramePlan, _plane: Option<usize>) -> anyhow::Result<f64> {
+        let t = self.render_ns + self.stalls.get(&plan.index).copied().unwrap_or(0);
+        self.clock.0.set(self.clock.0.get() + t);
+        Ok(t as f64 / 1e6)
+    }
+    fn present(&mut self, plan: &FramePlan) -> anyhow::Result<Vec<Shown>> {
+        let handed = self.clock.now_ns();
+        if let Some(&(_, k)) = self.queued.last() {
+            // FIFO: wait for the previous frame's compose.
+            self.clock.0.set(handed.max(self.composed(k)));
+        }
+        let mut k = self.queued.last().map_or(1, |&(_, k)| k + 1);
+        while self.composed(k) < handed {
+            k += 1;
+        }
+        self.queued.push((plan.index, k));
+        let now = self.clock.now_ns();
+        let mut shown = Vec::new();
+        while self.reported < self.queued.len() {
+            let (i, k) = self.queued[self.reported];
+            if self.vblank(k) > now {
+                break;
+            }
+            shown.push(Shown {
+                index: i,
+                at_ns: self.vblank(k),
+                observed: true,
+            });
+            self.reported += 1;
+        }
+        Ok(shown)
+    }
+}
+
+/// Against a compositor that composes 40 % of a period after each vblank
+/// (so a frame must be handed over 60 % of a period before the vblank that
+/// shows it, more than the 30 % it takes to render): the pacer brackets that
+/// deadline within a few probes, then misses no refresh, starts frames later
+/// than FIFO alone would hold them, and counts injected stalls exactly.
+#[test]
+fn learns_a_compositors_deadline_and_keeps_every_refresh() {
+    let clock = SimClock(Cell::new(0));
+    let mut c = SimCompositor {
+        clock: &clock,
+        phase: 2_000_000,
+        period: PERIOD,
+        deadline: PERIOD * 2 / 5,
+        render_ns: PERIOD * 3 / 10,
+        stalls: [(400, 2 * PERIOD), (500, 3 * PERIOD)].into_iter().collect(),
+        queued: Vec::new(),
+        reported: 0,
+    };
+    let mut p = Pacer::new(nominal_off());
+    let frames = drive(
+        &mut p,
+        &clock,
+        &mut c,
+        &DriveOptions {
+            frames: 600,
+            sequential_planes: None,
+        },
+        |_| {},
+    )
+    .unwrap();
+    let (lo, hi) = p.deadline_ns().unwrap();
+    let d = (PERIOD * 2 / 5) as f64;
+    assert!(lo <= d && d < hi, "bracket {lo}..{hi} around {d}");
+    let learning: u32 = frames[..150].iter().map(|f| f.missed).sum();
+    assert!(learning <= 6, "{learning} refreshes missed while learning");
+    let missed: BTreeMap<u64, (u32, u32)> = frames[150..]
+        .iter()
+        .filter(|f| f.missed > 0 || f.late_refreshes > 0)
+        .map(|f| (f.index, (f.missed, f.late_refreshes)))
+        .collect();
+    assert_eq!(
+        missed,
+        [(400, (2, 2)), (500, (3, 3))]
+            .into_iter()
+            .collect::<BTreeMap<_, _>>()
+    );
+    // Started as late as the deadline allows: from wake-up to the compose
+    // that takes it, less than a render time plus a safety margin (FIFO
+    // alone would start it a whole period earlier).
+    for f in frames[150..]
+        .iter()
+        .filter(|f| f.index < 398 || f.index > 510)
+    {
+        let composed = f.shown_ns - PERIOD + PERIOD * 2 / 5;
+        let ahead = composed as f64 - f.wake_ns as f64;
+        assert!(
+            ahead < 0.3 * PERIOD as f64 + 0.25 * PERIOD as f64,
+            "frame {} woke {ahead} ns before its compose",
+            f.index
+        );
+    }
+}

@@ -115,8 +115,8 @@ pub struct Pacer {
     margin_ns: f64,
     intervals: VecDeque<f64>,
     next_index: u64,
-    /// Refresh count of the last frame planned: each frame gets its own refresh.
-    last_planned: Option<u64>,
+    /// Index of the frame that set the anchor.
+    anchor_index: u64,
     /// Whether the last frame's display time was observed.
     last_exact: bool,
     /// The deadline bracket, as offsets after the previous refresh (see the
@@ -145,7 +145,7 @@ impl Pacer {
             margin_ns: 0.0,
             intervals: VecDeque::new(),
             next_index: 0,
-            last_planned: None,
+            anchor_index: 0,
             last_exact: false,
             deadline_hits: VecDeque::new(),
             deadline_hi: None,
@@ -154,7 +154,8 @@ impl Pacer {
         }
     }
 
-    /// The bracket on the deadline (ns after a refresh), if measured.
+    /// The bracket on the deadline (ns after a refresh), if measured: the
+    /// latest recent hand-over that made its refresh, the earliest that did not.
     pub fn deadline_ns(&self) -> Option<(f64, f64)> {
         self.seen_exact.then(|| {
             let Some(hi) = self.deadline_hi.map(|hi| hi.min(self.period_ns)) else {
@@ -162,14 +163,15 @@ impl Pacer {
                 // a frame until its refresh, until one proves otherwise.
                 return (self.period_ns, self.period_ns);
             };
-            // Never aim closer than two margin steps to a proven miss.
+            // Never aim closer than two margin steps to a proven miss; with
+            // no hit below that, aim at the previous refresh itself.
             let step = self.cfg.margin_step * self.period_ns;
             let lo = self
                 .deadline_hits
                 .iter()
                 .copied()
-                .fold(0.0, f64::max)
-                .min(hi - 2.0 * step);
+                .filter(|&h| h <= hi - 2.0 * step)
+                .fold(0.0, f64::max);
             (lo, hi)
         })
     }
@@ -235,28 +237,33 @@ impl Pacer {
         let index = self.next_index;
         self.next_index += 1;
         let (lead, sure_lead) = self.next_lead_ns();
-        let budget = self.budget_ns() + lead;
+        let render = self.budget_ns();
         match self.anchor {
             None => FramePlan {
                 index,
                 wake_ns: now,
-                target_ns: now + budget as u64,
+                target_ns: now + (render + lead) as u64,
                 target_refresh: 0,
-                deadline_ns: now + (budget - sure_lead) as u64,
+                deadline_ns: now + (render + lead - sure_lead) as u64,
             },
             Some((at, refresh)) => {
-                // The first refresh after the anchor that a frame started now can make.
-                let ready = now as f64 + budget;
+                // The first refresh after the anchor that a frame started now
+                // may still make: by the sure deadline, not the aim (a frame
+                // already behind its aim starts at once rather than give up
+                // a refresh it can still make).
+                let ready = now as f64 + render + sure_lead;
                 let mut k = (((ready - at as f64) / self.period_ns).ceil()).max(1.0) as u64;
-                // Frames already queued hold the refreshes up to the last planned one.
-                if let Some(last) = self.last_planned {
-                    k = k.max((last + 1).saturating_sub(refresh));
-                }
-                self.last_planned = Some(refresh + k);
+                // FIFO shows one frame a refresh: those in flight since the
+                // anchor's frame hold the refreshes before this one. (Counted
+                // by frames, not by their targets: a frame that missed its
+                // target pushed every later one along.)
+                let in_flight = index.saturating_sub(self.anchor_index + 1);
+                k = k.max(in_flight + 1);
                 let target = at as f64 + k as f64 * self.period_ns;
+                let handover = (target - lead).max(now as f64 + render);
                 FramePlan {
                     index,
-                    wake_ns: ((target - budget).max(now as f64)) as u64,
+                    wake_ns: (handover - render) as u64,
                     target_ns: target as u64,
                     target_refresh: refresh + k,
                     deadline_ns: (target - sure_lead).max(0.0) as u64,
@@ -288,6 +295,7 @@ impl Pacer {
         let shown_refresh = plan.target_refresh + k as u64;
         let interval = self.anchor.map(|(at, _)| shown.saturating_sub(at));
         self.anchor = Some((shown, shown_refresh));
+        self.anchor_index = plan.index;
         self.last_exact = false;
         FrameOutcome {
             missed,
@@ -370,8 +378,10 @@ impl Pacer {
         }
         .min(missed);
         self.seen_exact = true;
-        self.adjust_margin(late_by.max(late_refreshes));
+        // The margin is for rendering: misses while probing the deadline are not its.
+        self.adjust_margin(late_refreshes);
         self.anchor = Some((shown_ns, shown_refresh));
+        self.anchor_index = plan.index;
         self.last_exact = true;
         FrameOutcome {
             missed,
@@ -384,8 +394,8 @@ impl Pacer {
 }
 
 impl Pacer {
-    /// Brackets the deadline with a frame handed over at `commit_ns` that
-    /// was shown `interval_ns` after the previous frame, shown at `prev_ns`.
+    /// Brackets the deadline with a frame handed over at `commit_ns` and
+    /// shown `interval_ns` after the previous frame, shown at `prev_ns`.
     /// Only an interval of about one period is a hit: a compositor that
     /// went idle restarts its cycle on the late frame (Weston: 1.3 to 1.5
     /// periods), which rounds to one refresh but was late all the same.
@@ -399,8 +409,8 @@ impl Pacer {
             self.since_probe += 1;
         } else if (0.0..self.period_ns).contains(&x) {
             // Handed over within the period and still not shown at the next
-            // refresh: too late (or the display skipped one: then this is
-            // merely cautious).
+            // refresh: too late (or the display skipped a refresh: then this
+            // is merely cautious).
             self.deadline_hi = Some(self.deadline_hi.map_or(x, |hi| hi.min(x)));
             self.since_probe = 0;
         }
