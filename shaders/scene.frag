@@ -13,6 +13,12 @@ layout(location = 1) in vec3 v_colour;
 layout(location = 2) in vec2 v_uv;
 layout(location = 0) out vec4 out_radiance;
 
+#ifdef TEXTURES
+// Built only when the scene has diffuse maps: the object's map (sRGB image,
+// so texels come back linear), one set per map bound per draw.
+layout(set = 1, binding = 0) uniform sampler2D diffuse_map;
+#endif
+
 void main() {
     ObjectData o = objects[pc.object];
     vec3 c = o.colour_checker.rgb * v_colour;
@@ -22,6 +28,12 @@ void main() {
     if (squares > 0.0) {
         vec2 cell = floor(v_uv * squares);
         c *= mod(cell.x + cell.y, 2.0) < 0.5 ? 1.0 : 0.25;
+    }
+#endif
+#ifdef TEXTURES
+    if (o.texture != NO_TEXTURE) {
+        // uv (0, 0) is the map's lower left (OBJ's convention); row 0 is its top.
+        c *= texture(diffuse_map, vec2(v_uv.x, 1.0 - v_uv.y)).rgb;
     }
 #endif
     if (o.unlit == 0u) {

@@ -20,10 +20,12 @@ struct ObjectData {
     mat4 normal;           // inverse transpose of the model's 3x3
     vec4 colour_checker;   // rgb, checker squares per uv unit
     uint unlit;
-    uint pad0;
+    uint texture;          // index of its diffuse map, or NO_TEXTURE
     uint pad1;
     uint pad2;
 };
+
+#define NO_TEXTURE 0xffffffffu
 
 layout(std430, set = 0, binding = 0) readonly buffer Vertices { Vertex vertices[]; };
 layout(std430, set = 0, binding = 1) readonly buffer Views { ViewData views[]; };

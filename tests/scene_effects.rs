@@ -26,6 +26,9 @@ fn texture_path_and_uploads_only_when_called_for() {
         let mut r = Renderer::new(&ctx.device, &cal, &scene, RenderOptions::default()).unwrap();
         assert_eq!(r.scene_textured(), textured, "{spec}: texture path");
         assert_eq!(r.scene_animated(), animated, "{spec}: per-frame upload");
+        // No built-in has a diffuse map: no image, sampler or set for one.
+        assert!(!r.scene_variant().textures, "{spec}: map path");
+        assert_eq!(r.scene_texture_images(), 0, "{spec}: map images");
         r.frame_for(None, Some(0.5)).unwrap();
         let layers = r.read_layers().unwrap();
         assert!(
@@ -33,5 +36,12 @@ fn texture_path_and_uploads_only_when_called_for() {
             "{spec}: nothing rendered"
         );
     }
+    // A scene with a map builds the map path, and only its one image.
+    let asset = concat!(env!("CARGO_MANIFEST_DIR"), "/assets/textured-planes.toml");
+    let scene = load_scene(asset).unwrap();
+    let r = Renderer::new(&ctx.device, &cal, &scene, RenderOptions::default()).unwrap();
+    assert!(r.scene_variant().textures && !r.scene_variant().checker);
+    assert_eq!(r.scene_texture_images(), 1);
+    drop(r);
     ctx.check_validation().unwrap();
 }

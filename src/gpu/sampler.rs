@@ -1,5 +1,6 @@
-//! Samplers. The passes read texels with texelFetch, so one nearest,
-//! clamp-to-edge sampler serves them all.
+//! Samplers. The passes read their layers with texelFetch, so one nearest,
+//! clamp-to-edge sampler serves them all; texture maps take a bilinear,
+//! repeating one.
 
 use std::sync::Arc;
 
@@ -15,13 +16,37 @@ pub struct Sampler {
 
 impl Sampler {
     pub fn nearest(device: &Arc<Device>, name: &str) -> Result<Self> {
+        Self::new(
+            device,
+            name,
+            vk::Filter::NEAREST,
+            vk::SamplerAddressMode::CLAMP_TO_EDGE,
+        )
+    }
+
+    /// Bilinear, wrapping (uv outside 0..1 tiles the map), one mip level.
+    pub fn linear_repeat(device: &Arc<Device>, name: &str) -> Result<Self> {
+        Self::new(
+            device,
+            name,
+            vk::Filter::LINEAR,
+            vk::SamplerAddressMode::REPEAT,
+        )
+    }
+
+    fn new(
+        device: &Arc<Device>,
+        name: &str,
+        filter: vk::Filter,
+        address: vk::SamplerAddressMode,
+    ) -> Result<Self> {
         let info = vk::SamplerCreateInfo::default()
-            .mag_filter(vk::Filter::NEAREST)
-            .min_filter(vk::Filter::NEAREST)
+            .mag_filter(filter)
+            .min_filter(filter)
             .mipmap_mode(vk::SamplerMipmapMode::NEAREST)
-            .address_mode_u(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-            .address_mode_v(vk::SamplerAddressMode::CLAMP_TO_EDGE)
-            .address_mode_w(vk::SamplerAddressMode::CLAMP_TO_EDGE)
+            .address_mode_u(address)
+            .address_mode_v(address)
+            .address_mode_w(address)
             .max_lod(0.0);
         let raw = unsafe { device.raw.create_sampler(&info, None) }
             .with_context(|| format!("vkCreateSampler({name})"))?;

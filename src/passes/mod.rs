@@ -7,6 +7,7 @@ pub mod filter_params;
 pub mod filter_pass;
 pub mod present_pass;
 pub mod scene_pass;
+pub mod scene_textures;
 
 pub use copy_pass::CopyPass;
 pub use filter_pass::FilterPass;

@@ -5,6 +5,7 @@
 
 use super::bytes_of;
 use super::filter_params::DepthFilterGpu;
+use super::scene_textures::SceneTextures;
 use crate::gpu::descriptor::{self, DescriptorPool, DescriptorSetLayout};
 use crate::gpu::image::ImageView;
 use crate::gpu::{Buffer, Device, GraphicsDesc, Image, Pipeline, PipelineLayout, ShaderModule};
@@ -34,7 +35,20 @@ struct ObjectGpu {
     normal: Mat4,
     colour_checker: Vec4,
     unlit: u32,
-    pad: [u32; 3],
+    /// Index of its map, or NO_TEXTURE.
+    texture: u32,
+    pad: [u32; 2],
+}
+
+const NO_TEXTURE: u32 = u32::MAX;
+
+/// Which optional paths the scene pass's fragment shader was built with.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct SceneVariant {
+    /// Procedural checkerboard (`CHECKER`).
+    pub checker: bool,
+    /// Diffuse maps sampled from images (`TEXTURES`).
+    pub textures: bool,
 }
 
 #[repr(C)]
@@ -55,6 +69,7 @@ struct Push {
 
 struct Draw {
     object: u32,
+    texture: Option<usize>,
     first_index: u32,
     index_count: u32,
     vertex_offset: i32,
@@ -64,6 +79,8 @@ pub struct ScenePass {
     /// One pipeline per view count (the view mask is pipeline state).
     pipelines: BTreeMap<u32, Pipeline>,
     layout: PipelineLayout,
+    /// Only with the texture path.
+    textures: Option<SceneTextures>,
     _set_layout: DescriptorSetLayout,
     _pool: DescriptorPool,
     set: vk::DescriptorSet,
@@ -81,7 +98,7 @@ pub struct ScenePass {
     depth_views: Vec<ImageView>,
     extent: vk::Extent2D,
     viewport: vk::Viewport,
-    textured: bool,
+    variant: SceneVariant,
     fused: bool,
     device: Arc<Device>,
 }
@@ -140,7 +157,8 @@ impl ScenePass {
                 normal: Mat4::from_mat3(Mat3::from_mat4(o.model).inverse().transpose()),
                 colour_checker: o.material.colour.extend(o.material.checker),
                 unlit: o.material.unlit as u32,
-                pad: [0; 3],
+                texture: o.material.texture.map_or(NO_TEXTURE, |t| t as u32),
+                pad: [0; 2],
             })
             .collect();
         let lighting = LightingGpu {
@@ -210,14 +228,30 @@ impl ScenePass {
             offset: 0,
             size: std::mem::size_of::<Push>() as u32,
         }];
-        let pipeline_layout =
-            PipelineLayout::new(device, "scene pipeline layout", &[set_layout.raw], &push)?;
-        let vs = ShaderModule::from_registry(device, "scene.vert")?;
         // The scene pass builds only the work the scene calls for: no texture
-        // lookup unless some object is textured.
-        let textured = scene.objects.iter().any(|o| o.material.checker > 0.0);
-        let defines: &[(&str, &str)] = if textured { &[("CHECKER", "1")] } else { &[] };
-        let fs = ShaderModule::from_registry_with(device, "scene.frag", defines)?;
+        // lookup, image, sampler or set unless some object is textured.
+        let variant = SceneVariant {
+            checker: scene.objects.iter().any(|o| o.material.checker > 0.0),
+            textures: scene.objects.iter().any(|o| o.material.texture.is_some()),
+        };
+        let textures = if variant.textures {
+            Some(SceneTextures::new(device, &scene.textures)?)
+        } else {
+            None
+        };
+        let mut set_layouts = vec![set_layout.raw];
+        set_layouts.extend(textures.as_ref().map(|t| t.set_layout.raw));
+        let pipeline_layout =
+            PipelineLayout::new(device, "scene pipeline layout", &set_layouts, &push)?;
+        let vs = ShaderModule::from_registry(device, "scene.vert")?;
+        let mut defines: Vec<(&str, &str)> = Vec::new();
+        if variant.checker {
+            defines.push(("CHECKER", "1"));
+        }
+        if variant.textures {
+            defines.push(("TEXTURES", "1"));
+        }
+        let fs = ShaderModule::from_registry_with(device, "scene.frag", &defines)?;
         let mut pipelines = BTreeMap::new();
         for r in &layout.passes {
             let count = r.len() as u32;
@@ -256,6 +290,7 @@ impl ScenePass {
                 let (first_index, index_count, vertex_offset) = ranges[o.mesh];
                 Draw {
                     object: i as u32,
+                    texture: o.material.texture,
                     first_index,
                     index_count,
                     vertex_offset,
@@ -265,6 +300,7 @@ impl ScenePass {
         Ok(ScenePass {
             pipelines,
             layout: pipeline_layout,
+            textures,
             _set_layout: set_layout,
             _pool: pool,
             set,
@@ -284,7 +320,7 @@ impl ScenePass {
                 width: layout.extent[0],
                 height: layout.extent[1],
             },
-            textured,
+            variant,
             viewport: vk::Viewport {
                 x: layout.viewport_offset[0] as f32,
                 y: layout.viewport_offset[1] as f32,
@@ -298,9 +334,19 @@ impl ScenePass {
         })
     }
 
-    /// Whether the fragment shader was built with the texture (checker) path.
+    /// Whether the fragment shader was built with a texture path (checker or maps).
     pub fn textured(&self) -> bool {
-        self.textured
+        self.variant.checker || self.variant.textures
+    }
+
+    /// The optional paths the fragment shader was built with.
+    pub fn variant(&self) -> SceneVariant {
+        self.variant
+    }
+
+    /// Texture images uploaded (0: no image, sampler or set for maps).
+    pub fn texture_images(&self) -> usize {
+        self.textures.as_ref().map_or(0, SceneTextures::images)
     }
 
     /// Whether anything is uploaded per frame (only for animated scenes).
@@ -389,6 +435,16 @@ impl ScenePass {
                 );
                 d.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
                 for draw in &self.draws {
+                    if let Some(t) = &self.textures {
+                        d.cmd_bind_descriptor_sets(
+                            cmd,
+                            vk::PipelineBindPoint::GRAPHICS,
+                            self.layout.raw,
+                            1,
+                            &[t.set(draw.texture)],
+                            &[],
+                        );
+                    }
                     let push = Push {
                         object: draw.object,
                         view_base: r.start as u32,

@@ -429,6 +429,16 @@ impl Renderer {
         self.scene.textured()
     }
 
+    /// The optional paths the scene pass's fragment shader was built with.
+    pub fn scene_variant(&self) -> crate::passes::scene_pass::SceneVariant {
+        self.scene.variant()
+    }
+
+    /// Texture images the scene pass uploaded (0: no image, sampler or set).
+    pub fn scene_texture_images(&self) -> usize {
+        self.scene.texture_images()
+    }
+
     /// The scene pass uploads object transforms each frame.
     pub fn scene_animated(&self) -> bool {
         self.scene.animated()

@@ -25,6 +25,7 @@ pub fn default_scene() -> Scene {
             colour: Vec3::new(0.9, 0.85, 0.7),
             checker: 100.0,
             unlit: false,
+            ..Material::default()
         },
     );
     // In front: a small cube at 0.33 m, turned to show three faces.
@@ -56,6 +57,7 @@ pub fn default_scene() -> Scene {
             colour: Vec3::new(0.35, 0.4, 0.35),
             checker: 33.3,
             unlit: false,
+            ..Material::default()
         },
     );
     s
@@ -125,6 +127,7 @@ pub fn ramp_scene(near_m: f32, far_m: f32) -> Scene {
             colour: Vec3::new(0.9, 0.85, 0.7),
             checker: 100.0,
             unlit: false,
+            ..Material::default()
         },
     );
     s
@@ -300,6 +303,7 @@ pub fn occlusion_scene(near_m: f32, far_m: f32) -> Scene {
             colour: Vec3::new(0.8, 0.8, 0.75),
             checker: 50.0,
             unlit: false,
+            ..Material::default()
         },
     );
     let cube = s.add_mesh(Mesh::cube());

@@ -15,18 +15,25 @@
 //! offset_m = [0.01, 0.0]           # x, y beside the line of sight (with diopters)
 //! rotation_deg = [20, 30, 0]       # about x, then y, then z
 //! scale = 0.02                     # or [sx, sy, sz]
-//! material = { colour = [0.8, 0.2, 0.1], checker = 0, unlit = false }
+//! material = { colour = [0.8, 0.2, 0.1], checker = 0, unlit = false,
+//!              texture = "map.png" }    # PNG or JPEG, relative to this file
 //! spin = { axis = [0, 1, 0], deg_per_s = 90 }
 //! ```
 
-use super::{obj, Material, Mesh, Scene, Spin};
+use super::{obj, texture, Material, Mesh, Scene, Spin};
 use anyhow::{bail, Result};
 use glam::{EulerRot, Mat4, Quat, Vec3};
 use serde::Deserialize;
 use std::path::Path;
 
 /// What a scene may declare in `effects`.
-pub const EFFECTS: &[&str] = &["lighting", "checker", "animation", "vertex_colours"];
+pub const EFFECTS: &[&str] = &[
+    "lighting",
+    "checker",
+    "animation",
+    "vertex_colours",
+    "textures",
+];
 
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
@@ -74,6 +81,7 @@ pub struct MaterialFile {
     pub colour: Option<[f32; 3]>,
     pub checker: Option<f32>,
     pub unlit: Option<bool>,
+    pub texture: Option<String>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -285,6 +293,19 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
             if let Some(u) = m.unlit {
                 material.unlit = u;
             }
+            if let Some(t) = &m.texture {
+                // Under a map the colour defaults to white: the map alone is
+                // the reflectance. A map that cannot be loaded is a warning.
+                match texture::load_once(&mut s.textures, &base.join(t)) {
+                    Ok(i) => {
+                        material.texture = Some(i);
+                        if !colour_given {
+                            material.colour = Vec3::ONE;
+                        }
+                    }
+                    Err(w) => eprintln!("warning: {origin}: {}: {w}", key("material.texture")),
+                }
+            }
         }
         let first = s.objects.len();
         match (&o.model, &o.primitive) {
@@ -314,15 +335,14 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
             }
             (Some(model), None) => {
                 let path = base.join(model);
-                let m = obj::load_model(&path).map_err(|e| err(origin, &key("model"), e))?;
+                let mut m = obj::load_model(&path).map_err(|e| err(origin, &key("model"), e))?;
                 if colour_given {
                     // The override wins over the MTL colours.
-                    let mut m = m;
-                    m.parts.iter_mut().for_each(|p| p.diffuse = None);
-                    obj::add_model(&mut s, &m, transform, material);
-                } else {
-                    obj::add_model(&mut s, &m, transform, material);
+                    m.parts
+                        .iter_mut()
+                        .for_each(|p| p.diffuse = Some(material.colour));
                 }
+                obj::add_model(&mut s, m, transform, material);
             }
         }
         if let Some(sp) = &o.spin {
@@ -346,6 +366,11 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
     let uses_checker = s.objects.iter().any(|o| o.material.checker > 0.0);
     if uses_checker && !file.effects.iter().any(|e| e == "checker") {
         bail!("{origin}: effects: an object has material.checker > 0 but effects does not list \"checker\"");
+    }
+    if let Some(i) = s.objects.iter().position(|o| o.material.texture.is_some()) {
+        if !file.effects.iter().any(|e| e == "textures") {
+            bail!("{origin}: effects: object {i} has a texture map but effects does not list \"textures\"");
+        }
     }
     if !s.spins.is_empty() && !file.effects.iter().any(|e| e == "animation") {
         bail!("{origin}: effects: an object spins but effects does not list \"animation\"");

@@ -6,8 +6,10 @@ pub mod file;
 pub mod mesh;
 pub mod obj;
 pub mod spec;
+pub mod texture;
 
 pub use mesh::{Mesh, Vertex};
+pub use texture::Texture;
 
 use glam::{Mat4, Vec3};
 
@@ -19,6 +21,14 @@ pub struct Material {
     pub checker: f32,
     /// Emit `colour` as is, with no lighting: for calibrated stimuli.
     pub unlit: bool,
+    /// Diffuse map (index into `Scene::textures`); its texels multiply `colour`.
+    pub texture: Option<usize>,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material::plain(Vec3::splat(0.8))
+    }
 }
 
 impl Material {
@@ -27,14 +37,14 @@ impl Material {
             colour,
             checker: 0.0,
             unlit: false,
+            texture: None,
         }
     }
 
     pub fn emissive(colour: Vec3) -> Self {
         Material {
-            colour,
-            checker: 0.0,
             unlit: true,
+            ..Material::plain(colour)
         }
     }
 }
@@ -66,6 +76,8 @@ pub struct Scene {
     pub ambient: Vec3,
     /// Animation; empty for a still scene (nothing is uploaded per frame).
     pub spins: Vec<Spin>,
+    /// Decoded diffuse maps, shared by the materials that name them.
+    pub textures: Vec<Texture>,
 }
 
 impl Scene {
@@ -78,6 +90,7 @@ impl Scene {
             light: Vec3::splat(0.75),
             ambient: Vec3::splat(0.25),
             spins: Vec::new(),
+            textures: Vec::new(),
         }
     }
 

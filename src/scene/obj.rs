@@ -1,24 +1,28 @@
 //! Wavefront OBJ models through tobj, placed in front of the eyes.
 
+use super::texture::{self, Texture};
 use super::{Material, Mesh, Scene, Vertex};
 use anyhow::{bail, Context, Result};
 use glam::{Mat4, Vec3};
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
-/// One OBJ model (`o`/`g` group) with its MTL diffuse colour, if any.
+/// One OBJ model (`o`/`g` group) with its MTL diffuse colour and map, if any.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Part {
     pub name: String,
     pub mesh: Mesh,
     /// `Kd` of the model's material; `None`: no material (use a default).
     pub diffuse: Option<Vec3>,
+    /// `map_Kd` of the model's material (index into `Model::textures`).
+    pub texture: Option<usize>,
 }
 
-/// An OBJ file: its models that have triangles, and what was wrong but not
-/// fatal (already printed on stderr as warnings).
+/// An OBJ file: its models that have triangles, the diffuse maps they use,
+/// and what was wrong but not fatal (already printed on stderr as warnings).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Model {
     pub parts: Vec<Part>,
+    pub textures: Vec<Texture>,
     pub warnings: Vec<String>,
 }
 
@@ -47,9 +51,10 @@ impl Model {
 }
 
 /// Loads an OBJ file (triangulated; normals computed where the file has
-/// none; per-vertex colours; MTL diffuse colours). A missing or unreadable
-/// MTL, or a texture map (not supported), is a warning on stderr; invalid
-/// indices, non-finite coordinates and a file with no triangles are errors.
+/// none; per-vertex colours; MTL diffuse colours and `map_Kd` maps, PNG or
+/// JPEG, relative to the OBJ file). A missing or unreadable MTL or map is a
+/// warning on stderr and the default material; invalid indices, non-finite
+/// coordinates and a file with no triangles are errors.
 pub fn load_model(path: &Path) -> Result<Model> {
     let shown = path.display();
     let opts = tobj::LoadOptions {
@@ -69,14 +74,10 @@ pub fn load_model(path: &Path) -> Result<Model> {
             Vec::new()
         }
     };
-    for m in &materials {
-        if let Some(t) = &m.diffuse_texture {
-            warnings.push(format!(
-                "{shown}: material '{}': diffuse texture '{t}' ignored (textures are not supported yet); using its diffuse colour",
-                m.name
-            ));
-        }
-    }
+    // Each material's map, loaded once, the first time a part uses it.
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let mut textures = Vec::new();
+    let mut material_maps: Vec<Option<Option<usize>>> = vec![None; materials.len()];
     let mut parts = Vec::new();
     for m in &models {
         let mut mesh = convert(&shown.to_string(), m)?;
@@ -89,6 +90,19 @@ pub fn load_model(path: &Path) -> Result<Model> {
                 None => None,
             },
             None => None,
+        };
+        let texture = match m.mesh.material_id {
+            Some(id) if id < materials.len() => *material_maps[id].get_or_insert_with(|| {
+                let name = materials[id].diffuse_texture.as_deref()?;
+                match texture::load_once(&mut textures, &map_path(dir, name)) {
+                    Ok(i) => Some(i),
+                    Err(w) => {
+                        warnings.push(format!("{shown}: material '{}': {w}", materials[id].name));
+                        None
+                    }
+                }
+            }),
+            _ => None,
         };
         if let Some(kd) = diffuse {
             if !kd.is_finite() {
@@ -103,6 +117,7 @@ pub fn load_model(path: &Path) -> Result<Model> {
             name: m.name.clone(),
             mesh,
             diffuse,
+            texture,
         });
     }
     if parts.is_empty() {
@@ -111,7 +126,22 @@ pub fn load_model(path: &Path) -> Result<Model> {
     for w in &warnings {
         eprintln!("warning: {w}");
     }
-    Ok(Model { parts, warnings })
+    Ok(Model {
+        parts,
+        textures,
+        warnings,
+    })
+}
+
+/// A `map_Kd` value's file: options (`-s 1 1 1 file.png`) are skipped by
+/// taking the last word when the value starts with one.
+fn map_path(dir: &Path, value: &str) -> PathBuf {
+    let name = if value.starts_with('-') {
+        value.split_whitespace().last().unwrap_or(value)
+    } else {
+        value
+    };
+    dir.join(name)
 }
 
 /// Loads every model of an OBJ file as one mesh (see [`load_model`]).
@@ -195,13 +225,36 @@ fn convert(shown: &str, m: &tobj::Model) -> Result<Mesh> {
 /// The default reflectance of a model with no material.
 pub const DEFAULT_COLOUR: Vec3 = Vec3::splat(0.8);
 
-/// The model's parts as objects of `s`, each with its MTL diffuse colour (or
-/// `base`'s colour where it has none), all placed by `model`.
-pub fn add_model(s: &mut Scene, m: &Model, model: Mat4, base: Material) {
-    for p in &m.parts {
-        let mesh = s.add_mesh(p.mesh.clone());
+/// The model's parts as objects of `s`, each with its MTL diffuse colour and
+/// map, all placed by `model`. Where a part has no `Kd`, `base`'s colour
+/// (white under a map: the map alone is the reflectance); `base`'s texture,
+/// when it has one, replaces every part's map.
+pub fn add_model(s: &mut Scene, m: Model, model: Mat4, base: Material) {
+    // The scene's index of each of the model's maps (a file is kept once).
+    let index: Vec<usize> = m
+        .textures
+        .into_iter()
+        .map(
+            |t| match s.textures.iter().position(|u| u.source == t.source) {
+                Some(i) => i,
+                None => {
+                    s.textures.push(t);
+                    s.textures.len() - 1
+                }
+            },
+        )
+        .collect();
+    for p in m.parts {
+        let texture = base.texture.or(p.texture.map(|i| index[i]));
+        let default = if texture.is_some() && base.texture.is_none() {
+            Vec3::ONE
+        } else {
+            base.colour
+        };
+        let mesh = s.add_mesh(p.mesh);
         let material = Material {
-            colour: p.diffuse.unwrap_or(base.colour),
+            colour: p.diffuse.unwrap_or(default),
+            texture,
             ..base
         };
         s.add(mesh, model, material);
@@ -217,7 +270,7 @@ pub fn model_scene(path: &Path, distance_m: f32) -> Result<Scene> {
         * Mat4::from_scale(Vec3::splat(0.04 / size))
         * Mat4::from_translation(-(lo + hi) / 2.0);
     let mut s = Scene::new(&path.display().to_string());
-    add_model(&mut s, &m, model, Material::plain(DEFAULT_COLOUR));
+    add_model(&mut s, m, model, Material::plain(DEFAULT_COLOUR));
     Ok(s)
 }
 
