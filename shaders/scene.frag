@@ -11,6 +11,9 @@
 layout(location = 0) in vec3 v_normal;
 layout(location = 1) in vec3 v_colour;
 layout(location = 2) in vec2 v_uv;
+#ifdef SPECULAR
+layout(location = 3) in vec3 v_world;
+#endif
 layout(location = 0) out vec4 out_radiance;
 
 #ifdef TEXTURES
@@ -39,8 +42,20 @@ void main() {
     if (o.unlit == 0u) {
         vec3 n = normalize(v_normal);
         n = gl_FrontFacing ? n : -n;
-        float lambert = max(dot(n, -lighting.light_dir.xyz), 0.0);
+        vec3 l = -lighting.light_dir.xyz;
+        float lambert = max(dot(n, l), 0.0);
         c *= lighting.ambient.rgb + lighting.light.rgb * lambert;
+#ifdef SPECULAR
+        // Blinn-Phong, built only when some material is specular. The half
+        // vector looks from this view's own eye: the eyes see different
+        // highlights.
+        vec3 ks = o.specular_shininess.rgb;
+        if (lambert > 0.0 && max(ks.r, max(ks.g, ks.b)) > 0.0) {
+            vec3 e = views[pc.view_base + gl_ViewIndex].eye_position.xyz;
+            vec3 h = normalize(l + normalize(e - v_world));
+            c += ks * lighting.light.rgb * pow(max(dot(n, h), 0.0), o.specular_shininess.w);
+        }
+#endif
     }
     if (pc.fused != 0u) {
         c *= plane_weight(views[pc.view_base + gl_ViewIndex].plane, gl_FragCoord.z);

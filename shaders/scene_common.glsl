@@ -9,6 +9,7 @@ struct Vertex {
 
 struct ViewData {
     mat4 matrix;   // head frame -> clip, folded onto the view's rectangle
+    vec4 eye_position;  // this view's eye, head frame (m)
     uint plane;
     uint eye;
     uint pad0;
@@ -19,6 +20,7 @@ struct ObjectData {
     mat4 model;
     mat4 normal;           // inverse transpose of the model's 3x3
     vec4 colour_checker;   // rgb, checker squares per uv unit
+    vec4 specular_shininess;  // Blinn-Phong Ks, exponent
     uint unlit;
     uint texture;          // index of its diffuse map, or NO_TEXTURE
     uint pad1;

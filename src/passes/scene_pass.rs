@@ -23,6 +23,8 @@ use std::sync::Arc;
 #[derive(Clone, Copy)]
 struct ViewGpu {
     matrix: Mat4,
+    /// The eye's nodal point (w unused), for the specular half vector.
+    eye_position: Vec4,
     plane: u32,
     eye: u32,
     pad: [u32; 2],
@@ -34,6 +36,7 @@ struct ObjectGpu {
     model: Mat4,
     normal: Mat4,
     colour_checker: Vec4,
+    specular_shininess: Vec4,
     unlit: u32,
     /// Index of its map, or NO_TEXTURE.
     texture: u32,
@@ -49,6 +52,8 @@ pub struct SceneVariant {
     pub checker: bool,
     /// Diffuse maps sampled from images (`TEXTURES`).
     pub textures: bool,
+    /// The Blinn-Phong term, from each view's own eye (`SPECULAR`).
+    pub specular: bool,
 }
 
 #[repr(C)]
@@ -144,6 +149,7 @@ impl ScenePass {
             .iter()
             .map(|v| ViewGpu {
                 matrix: v.matrix,
+                eye_position: v.eye_position.extend(1.0),
                 plane: v.plane as u32,
                 eye: v.eye as u32,
                 pad: [0; 2],
@@ -156,6 +162,7 @@ impl ScenePass {
                 model: o.model,
                 normal: Mat4::from_mat3(Mat3::from_mat4(o.model).inverse().transpose()),
                 colour_checker: o.material.colour.extend(o.material.checker),
+                specular_shininess: o.material.specular.extend(o.material.shininess),
                 unlit: o.material.unlit as u32,
                 texture: o.material.texture.map_or(NO_TEXTURE, |t| t as u32),
                 pad: [0; 2],
@@ -233,6 +240,7 @@ impl ScenePass {
         let variant = SceneVariant {
             checker: scene.objects.iter().any(|o| o.material.checker > 0.0),
             textures: scene.objects.iter().any(|o| o.material.texture.is_some()),
+            specular: scene.objects.iter().any(|o| o.material.is_specular()),
         };
         let textures = if variant.textures {
             Some(SceneTextures::new(device, &scene.textures)?)
@@ -243,7 +251,6 @@ impl ScenePass {
         set_layouts.extend(textures.as_ref().map(|t| t.set_layout.raw));
         let pipeline_layout =
             PipelineLayout::new(device, "scene pipeline layout", &set_layouts, &push)?;
-        let vs = ShaderModule::from_registry(device, "scene.vert")?;
         let mut defines: Vec<(&str, &str)> = Vec::new();
         if variant.checker {
             defines.push(("CHECKER", "1"));
@@ -251,6 +258,10 @@ impl ScenePass {
         if variant.textures {
             defines.push(("TEXTURES", "1"));
         }
+        if variant.specular {
+            defines.push(("SPECULAR", "1"));
+        }
+        let vs = ShaderModule::from_registry_with(device, "scene.vert", &defines)?;
         let fs = ShaderModule::from_registry_with(device, "scene.frag", &defines)?;
         let mut pipelines = BTreeMap::new();
         for r in &layout.passes {
@@ -479,5 +490,5 @@ fn as_bytes<T: Copy>(v: &[T]) -> &[u8] {
 
 // The std430 layouts the shaders declare.
 const _: () =
-    assert!(std::mem::size_of::<ViewGpu>() == 80 && std::mem::size_of::<ObjectGpu>() == 160);
+    assert!(std::mem::size_of::<ViewGpu>() == 96 && std::mem::size_of::<ObjectGpu>() == 176);
 const _: () = assert!(std::mem::size_of::<Vertex>() == 44);

@@ -14,13 +14,15 @@
 //! clipped in a multiview pass is lost in every view but the first.
 
 use crate::calibration::Calibration;
-use glam::{DMat4, DVec4, Mat4};
+use glam::{DMat4, DVec4, Mat4, Vec3};
 use std::ops::Range;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct ViewParams {
     pub eye: usize,
     pub plane: usize,
+    /// The eye's nodal point, head frame (m): where view-dependent shading looks from.
+    pub eye_position: Vec3,
     /// The rectangle of the layer this view draws into (pixels).
     pub layer_size: [u32; 2],
     /// Head frame -> clip, shrunk to `layer_size` within the layer.
@@ -83,6 +85,7 @@ impl ViewLayout {
                 ViewParams {
                     eye: v.eye,
                     plane: v.plane,
+                    eye_position: v.frustum.eye.as_vec3(),
                     layer_size: size,
                     matrix: (shrink * v.frustum.matrix()).as_mat4(),
                 }

@@ -16,7 +16,8 @@
 //! rotation_deg = [20, 30, 0]       # about x, then y, then z
 //! scale = 0.02                     # or [sx, sy, sz]
 //! material = { colour = [0.8, 0.2, 0.1], checker = 0, unlit = false,
-//!              texture = "map.png" }    # PNG or JPEG, relative to this file
+//!              texture = "map.png",     # PNG or JPEG, relative to this file
+//!              specular = [0.5, 0.5, 0.5], shininess = 40 }   # Blinn-Phong
 //! spin = { axis = [0, 1, 0], deg_per_s = 90 }
 //! ```
 
@@ -33,6 +34,7 @@ pub const EFFECTS: &[&str] = &[
     "animation",
     "vertex_colours",
     "textures",
+    "specular",
 ];
 
 #[derive(Deserialize, Debug)]
@@ -82,6 +84,8 @@ pub struct MaterialFile {
     pub checker: Option<f32>,
     pub unlit: Option<bool>,
     pub texture: Option<String>,
+    pub specular: Option<[f32; 3]>,
+    pub shininess: Option<f32>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -293,6 +297,19 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
             if let Some(u) = m.unlit {
                 material.unlit = u;
             }
+            if let Some(k) = m.specular {
+                material.specular = non_negative3(origin, &key("material.specular"), k)?;
+            }
+            if let Some(n) = m.shininess {
+                if !(n.is_finite() && n >= 1.0) {
+                    return Err(err(
+                        origin,
+                        &key("material.shininess"),
+                        format!("must be >= 1, got {n}"),
+                    ));
+                }
+                material.shininess = n;
+            }
             if let Some(t) = &m.texture {
                 // Under a map the colour defaults to white: the map alone is
                 // the reflectance. A map that cannot be loaded is a warning.
@@ -336,11 +353,19 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
             (Some(model), None) => {
                 let path = base.join(model);
                 let mut m = obj::load_model(&path).map_err(|e| err(origin, &key("model"), e))?;
-                if colour_given {
-                    // The override wins over the MTL colours.
-                    m.parts
-                        .iter_mut()
-                        .for_each(|p| p.diffuse = Some(material.colour));
+                // Overrides win over the MTL's values.
+                for p in &mut m.parts {
+                    if colour_given {
+                        p.diffuse = Some(material.colour);
+                    }
+                    if let Some(mf) = &o.material {
+                        if mf.specular.is_some() {
+                            p.specular = Some(material.specular);
+                        }
+                        if mf.shininess.is_some() {
+                            p.shininess = Some(material.shininess);
+                        }
+                    }
                 }
                 obj::add_model(&mut s, m, transform, material);
             }
@@ -370,6 +395,11 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
     if let Some(i) = s.objects.iter().position(|o| o.material.texture.is_some()) {
         if !file.effects.iter().any(|e| e == "textures") {
             bail!("{origin}: effects: object {i} has a texture map but effects does not list \"textures\"");
+        }
+    }
+    if let Some(i) = s.objects.iter().position(|o| o.material.is_specular()) {
+        if !file.effects.iter().any(|e| e == "specular") {
+            bail!("{origin}: effects: object {i} has a specular material but effects does not list \"specular\"");
         }
     }
     if !s.spins.is_empty() && !file.effects.iter().any(|e| e == "animation") {

@@ -13,6 +13,9 @@ pub use texture::Texture;
 
 use glam::{Mat4, Vec3};
 
+/// The Blinn-Phong exponent where none is given.
+pub const DEFAULT_SHININESS: f32 = 32.0;
+
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Material {
     /// Linear RGB reflectance (or emitted radiance when `unlit`).
@@ -23,6 +26,9 @@ pub struct Material {
     pub unlit: bool,
     /// Diffuse map (index into `Scene::textures`); its texels multiply `colour`.
     pub texture: Option<usize>,
+    /// Blinn-Phong specular reflectance (zero: none) and exponent.
+    pub specular: Vec3,
+    pub shininess: f32,
 }
 
 impl Default for Material {
@@ -32,12 +38,19 @@ impl Default for Material {
 }
 
 impl Material {
+    /// Whether it has a specular highlight (lit, with a non-zero Ks).
+    pub fn is_specular(&self) -> bool {
+        !self.unlit && self.specular.max_element() > 0.0
+    }
+
     pub fn plain(colour: Vec3) -> Self {
         Material {
             colour,
             checker: 0.0,
             unlit: false,
             texture: None,
+            specular: Vec3::ZERO,
+            shininess: DEFAULT_SHININESS,
         }
     }
 

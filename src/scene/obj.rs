@@ -15,6 +15,9 @@ pub struct Part {
     pub diffuse: Option<Vec3>,
     /// `map_Kd` of the model's material (index into `Model::textures`).
     pub texture: Option<usize>,
+    /// `Ks` and `Ns` of the model's material.
+    pub specular: Option<Vec3>,
+    pub shininess: Option<f32>,
 }
 
 /// An OBJ file: its models that have triangles, the diffuse maps they use,
@@ -112,12 +115,25 @@ pub fn load_model(path: &Path) -> Result<Model> {
                 );
             }
         }
+        let mat = m.mesh.material_id.and_then(|id| materials.get(id));
+        let specular = mat.and_then(|m| m.specular).map(Vec3::from);
+        let shininess = mat.and_then(|m| m.shininess);
+        if !specular.is_none_or(|k| k.is_finite()) || !shininess.is_none_or(f32::is_finite) {
+            bail!(
+                "{shown}: model '{}' has a non-finite specular colour or exponent",
+                m.name
+            );
+        }
         mesh.vertices.shrink_to_fit();
         parts.push(Part {
             name: m.name.clone(),
             mesh,
             diffuse,
             texture,
+            specular,
+            // Exported files often say Ns 0 (with Ks 0): pow(x, 0) would be
+            // flat, so exponents below 1 are taken as 1.
+            shininess: shininess.map(|n| n.max(1.0)),
         });
     }
     if parts.is_empty() {
@@ -225,8 +241,8 @@ fn convert(shown: &str, m: &tobj::Model) -> Result<Mesh> {
 /// The default reflectance of a model with no material.
 pub const DEFAULT_COLOUR: Vec3 = Vec3::splat(0.8);
 
-/// The model's parts as objects of `s`, each with its MTL diffuse colour and
-/// map, all placed by `model`. Where a part has no `Kd`, `base`'s colour
+/// The model's parts as objects of `s`, each with its MTL diffuse colour,
+/// map and specular term (`Ks`, `Ns`), all placed by `model`. Where a part has no `Kd`, `base`'s colour
 /// (white under a map: the map alone is the reflectance); `base`'s texture,
 /// when it has one, replaces every part's map.
 pub fn add_model(s: &mut Scene, m: Model, model: Mat4, base: Material) {
@@ -255,6 +271,8 @@ pub fn add_model(s: &mut Scene, m: Model, model: Mat4, base: Material) {
         let material = Material {
             colour: p.diffuse.unwrap_or(default),
             texture,
+            specular: p.specular.unwrap_or(base.specular),
+            shininess: p.shininess.unwrap_or(base.shininess),
             ..base
         };
         s.add(mesh, model, material);
