@@ -11,7 +11,7 @@ use crate::gpu::image::ImageView;
 use crate::gpu::{Buffer, Device, GraphicsDesc, Image, Pipeline, PipelineLayout, ShaderModule};
 use crate::optics::StoredDepthFilter;
 use crate::render::layout::ViewLayout;
-use crate::scene::{Scene, Spin, Vertex};
+use crate::scene::{Scene, Spin, Translation, Vertex};
 use anyhow::{Context, Result};
 use ash::vk;
 use glam::{Mat3, Mat4, Vec4};
@@ -95,6 +95,9 @@ pub struct ScenePass {
     objects: Buffer,
     objects_gpu: Vec<ObjectGpu>,
     spins: Vec<Spin>,
+    translations: Vec<Translation>,
+    /// Objects that move, each once.
+    moving: Vec<usize>,
     _lighting: Buffer,
     _filter: Buffer,
     draws: Vec<Draw>,
@@ -321,6 +324,14 @@ impl ScenePass {
             objects: objects_buf,
             objects_gpu: objects.clone(),
             spins: scene.spins.clone(),
+            translations: scene.translations.clone(),
+            moving: {
+                let mut m: Vec<usize> = scene.spins.iter().map(|s| s.object).collect();
+                m.extend(scene.translations.iter().map(|t| t.object));
+                m.sort_unstable();
+                m.dedup();
+                m
+            },
             _lighting: lighting_buf,
             _filter: filter_buf,
             draws,
@@ -362,22 +373,29 @@ impl ScenePass {
 
     /// Whether anything is uploaded per frame (only for animated scenes).
     pub fn animated(&self) -> bool {
-        !self.spins.is_empty()
+        !self.moving.is_empty()
     }
 
-    /// Animates: spinning objects turn to where they are at time `t` (s).
-    /// Call only between frames (the buffer is host-visible and read by the GPU).
+    /// Animates: objects turn (spins, about their own origin) and move
+    /// (translations) to where they are at time `t` (s). Call only between
+    /// frames (the buffer is host-visible and read by the GPU).
     pub fn set_time(&mut self, t: f64) -> Result<()> {
-        for spin in &self.spins {
-            let mut o = self.objects_gpu[spin.object];
+        for &object in &self.moving {
+            let mut o = self.objects_gpu[object];
             let base = o.model;
-            let turn = Mat4::from_axis_angle(spin.axis, (t * spin.rad_per_s as f64) as f32);
-            let origin = base.w_axis;
+            let mut turn = Mat4::IDENTITY;
+            for spin in self.spins.iter().filter(|s| s.object == object) {
+                turn = Mat4::from_axis_angle(spin.axis, (t * spin.rad_per_s as f64) as f32) * turn;
+            }
+            let mut origin = base.w_axis.truncate();
+            for tr in self.translations.iter().filter(|s| s.object == object) {
+                origin += tr.offset(t);
+            }
             let mut rest = base;
             rest.w_axis = Vec4::W;
-            o.model = Mat4::from_translation(origin.truncate()) * turn * rest;
+            o.model = Mat4::from_translation(origin) * turn * rest;
             o.normal = Mat4::from_mat3(Mat3::from_mat4(o.model).inverse().transpose());
-            let offset = (spin.object * std::mem::size_of::<ObjectGpu>()) as u64;
+            let offset = (object * std::mem::size_of::<ObjectGpu>()) as u64;
             self.objects.write(offset, super::bytes_of(&o))?;
         }
         Ok(())

@@ -19,9 +19,10 @@
 //!              texture = "map.png",     # PNG or JPEG, relative to this file
 //!              specular = [0.5, 0.5, 0.5], shininess = 40 }   # Blinn-Phong
 //! spin = { axis = [0, 1, 0], deg_per_s = 90 }
+//! translate = { axis = [1, 0, 0], amplitude_m = 0.01, period_s = 2 }  # sinusoidal
 //! ```
 
-use super::{obj, texture, Material, Mesh, Scene, Spin};
+use super::{obj, texture, Material, Mesh, Scene, Spin, Translation};
 use anyhow::{bail, Result};
 use glam::{EulerRot, Mat4, Quat, Vec3};
 use serde::Deserialize;
@@ -75,6 +76,7 @@ pub struct ObjectFile {
     pub scale: Option<Scale>,
     pub material: Option<MaterialFile>,
     pub spin: Option<SpinFile>,
+    pub translate: Option<TranslateFile>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -86,6 +88,15 @@ pub struct MaterialFile {
     pub texture: Option<String>,
     pub specular: Option<[f32; 3]>,
     pub shininess: Option<f32>,
+}
+
+/// offset(t) = axis · amplitude_m · sin(2π t / period_s), about the position.
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct TranslateFile {
+    pub axis: [f32; 3],
+    pub amplitude_m: f32,
+    pub period_s: f32,
 }
 
 #[derive(Deserialize, Debug)]
@@ -386,6 +397,35 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
                 });
             }
         }
+
+        if let Some(tr) = &o.translate {
+            let axis = finite3(origin, &key("translate.axis"), tr.axis)?;
+            if axis.length() == 0.0 {
+                return Err(err(origin, &key("translate.axis"), "must not be zero"));
+            }
+            if !(tr.amplitude_m.is_finite() && tr.amplitude_m >= 0.0) {
+                return Err(err(
+                    origin,
+                    &key("translate.amplitude_m"),
+                    format!("must be >= 0, got {}", tr.amplitude_m),
+                ));
+            }
+            if !(tr.period_s.is_finite() && tr.period_s > 0.0) {
+                return Err(err(
+                    origin,
+                    &key("translate.period_s"),
+                    format!("must be > 0, got {}", tr.period_s),
+                ));
+            }
+            for object in first..s.objects.len() {
+                s.translations.push(Translation {
+                    object,
+                    direction: axis.normalize(),
+                    amplitude_m: tr.amplitude_m,
+                    period_s: tr.period_s,
+                });
+            }
+        }
     }
     // What the scene declares must cover what it uses.
     let uses_checker = s.objects.iter().any(|o| o.material.checker > 0.0);
@@ -402,8 +442,10 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
             bail!("{origin}: effects: object {i} has a specular material but effects does not list \"specular\"");
         }
     }
-    if !s.spins.is_empty() && !file.effects.iter().any(|e| e == "animation") {
-        bail!("{origin}: effects: an object spins but effects does not list \"animation\"");
+    if s.is_animated() && !file.effects.iter().any(|e| e == "animation") {
+        bail!(
+            "{origin}: effects: an object spins or moves but effects does not list \"animation\""
+        );
     }
     Ok(s)
 }

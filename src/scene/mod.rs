@@ -78,6 +78,25 @@ pub struct Spin {
     pub rad_per_s: f32,
 }
 
+/// An object moving to and fro along a line through its position:
+/// offset(t) = direction · amplitude · sin(2π t / period).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Translation {
+    pub object: usize,
+    /// Unit vector, head frame.
+    pub direction: Vec3,
+    pub amplitude_m: f32,
+    pub period_s: f32,
+}
+
+impl Translation {
+    /// Where the object is, relative to its rest position, at time `t` (s).
+    pub fn offset(&self, t: f64) -> Vec3 {
+        let phase = std::f64::consts::TAU * t / self.period_s as f64;
+        self.direction * (self.amplitude_m as f64 * phase.sin()) as f32
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Scene {
     pub name: String,
@@ -89,6 +108,7 @@ pub struct Scene {
     pub ambient: Vec3,
     /// Animation; empty for a still scene (nothing is uploaded per frame).
     pub spins: Vec<Spin>,
+    pub translations: Vec<Translation>,
     /// Decoded diffuse maps, shared by the materials that name them.
     pub textures: Vec<Texture>,
 }
@@ -103,6 +123,7 @@ impl Scene {
             light: Vec3::splat(0.75),
             ambient: Vec3::splat(0.25),
             spins: Vec::new(),
+            translations: Vec::new(),
             textures: Vec::new(),
         }
     }
@@ -118,6 +139,11 @@ impl Scene {
             model,
             material,
         });
+    }
+
+    /// Whether anything moves (only then is anything uploaded per frame).
+    pub fn is_animated(&self) -> bool {
+        !self.spins.is_empty() || !self.translations.is_empty()
     }
 
     pub fn triangles(&self) -> usize {
