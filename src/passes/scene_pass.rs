@@ -6,9 +6,12 @@
 use super::bytes_of;
 use super::filter_params::DepthFilterGpu;
 use super::scene_textures::SceneTextures;
+use crate::gpu::barrier::image_barrier;
 use crate::gpu::descriptor::{self, DescriptorPool, DescriptorSetLayout};
 use crate::gpu::image::ImageView;
-use crate::gpu::{Buffer, Device, GraphicsDesc, Image, Pipeline, PipelineLayout, ShaderModule};
+use crate::gpu::{
+    Access, Buffer, Device, GraphicsDesc, Image, Pipeline, PipelineLayout, ShaderModule,
+};
 use crate::optics::StoredDepthFilter;
 use crate::render::layout::ViewLayout;
 use crate::scene::{Scene, Spin, Translation, Vertex};
@@ -107,6 +110,10 @@ pub struct ScenePass {
     extent: vk::Extent2D,
     viewport: vk::Viewport,
     variant: SceneVariant,
+    /// Per layer, the background's share (None: black, cleared by the pass).
+    background: Option<Vec<[f32; 4]>>,
+    colour_image: vk::Image,
+    colour_layers: u32,
     fused: bool,
     device: Arc<Device>,
 }
@@ -343,6 +350,9 @@ impl ScenePass {
                 height: layout.extent[1],
             },
             variant,
+            background: background_layers(scene, layout, filter, fused),
+            colour_image: colour.raw,
+            colour_layers: colour.desc.layers,
             viewport: vk::Viewport {
                 x: layout.viewport_offset[0] as f32,
                 y: layout.viewport_offset[1] as f32,
@@ -405,12 +415,20 @@ impl ScenePass {
     /// depth in DepthAttachmentWrite; both are cleared (black, depth 0 = infinity).
     pub fn record(&self, cmd: vk::CommandBuffer) -> Result<()> {
         let d = &self.device.raw;
+        if let Some(bg) = &self.background {
+            self.clear_layers(cmd, bg);
+        }
+        let load = if self.background.is_some() {
+            vk::AttachmentLoadOp::LOAD
+        } else {
+            vk::AttachmentLoadOp::CLEAR
+        };
         for (k, r) in self.passes.iter().enumerate() {
             let count = r.len() as u32;
             let colour = [vk::RenderingAttachmentInfo::default()
                 .image_view(self.colour_views[k].raw)
                 .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
-                .load_op(vk::AttachmentLoadOp::CLEAR)
+                .load_op(load)
                 .store_op(vk::AttachmentStoreOp::STORE)
                 .clear_value(vk::ClearValue {
                     color: vk::ClearColorValue {
@@ -500,6 +518,80 @@ impl ScenePass {
         }
         Ok(())
     }
+}
+
+impl ScenePass {
+    /// Clears each layer to its share of the background (a multiview pass
+    /// has one clear value for all its views), leaving the image as found.
+    fn clear_layers(&self, cmd: vk::CommandBuffer, colours: &[[f32; 4]]) {
+        let range = |layer: u32, count: u32| {
+            vk::ImageSubresourceRange::default()
+                .aspect_mask(vk::ImageAspectFlags::COLOR)
+                .level_count(1)
+                .base_array_layer(layer)
+                .layer_count(count)
+        };
+        let all = range(0, self.colour_layers);
+        let (image, d) = (self.colour_image, &self.device);
+        image_barrier(
+            d,
+            cmd,
+            image,
+            all,
+            Access::ColorAttachmentWrite,
+            Access::TransferWrite,
+        );
+        for (layer, c) in colours.iter().enumerate() {
+            let value = vk::ClearColorValue { float32: *c };
+            unsafe {
+                d.raw.cmd_clear_color_image(
+                    cmd,
+                    image,
+                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    &value,
+                    &[range(layer as u32, 1)],
+                )
+            };
+        }
+        image_barrier(
+            d,
+            cmd,
+            image,
+            all,
+            Access::TransferWrite,
+            Access::ColorAttachmentWrite,
+        );
+    }
+}
+
+/// Each layer's clear colour for the scene's background, which lies at
+/// infinity (stored depth 0). Fused, the fragment shader never sees cleared
+/// pixels, so the clear itself carries the plane's weight at depth 0 (all on
+/// the farthest plane for tent and box); with the separate filter pass, that
+/// pass weights cleared pixels by their depth like any other. None when black.
+fn background_layers(
+    scene: &Scene,
+    layout: &ViewLayout,
+    filter: Option<&StoredDepthFilter>,
+    fused: bool,
+) -> Option<Vec<[f32; 4]>> {
+    if scene.background == glam::Vec3::ZERO {
+        return None;
+    }
+    let at_infinity = filter.map(|f| f.weights_shader(0.0));
+    Some(
+        layout
+            .views
+            .iter()
+            .map(|v| {
+                let w = match (&at_infinity, fused) {
+                    (Some(w), true) => w.weight(v.plane),
+                    _ => 1.0,
+                };
+                (scene.background * w).extend(1.0).to_array()
+            })
+            .collect(),
+    )
 }
 
 fn as_bytes<T: Copy>(v: &[T]) -> &[u8] {

@@ -116,9 +116,11 @@ impl Renderer {
                 height: layout.extent[1],
                 layers,
                 format: options.layer_format.vk(),
+                // TRANSFER_DST: the scene pass clears layers one by one for a background.
                 usage: usage_common
                     | vk::ImageUsageFlags::COLOR_ATTACHMENT
-                    | vk::ImageUsageFlags::STORAGE,
+                    | vk::ImageUsageFlags::STORAGE
+                    | vk::ImageUsageFlags::TRANSFER_DST,
             },
         )?;
         let depth = Image::new(

@@ -5,6 +5,7 @@
 //!
 //! ```toml
 //! effects = ["checker", "lighting", "animation"]
+//! background = [0.02, 0.02, 0.03]  # linear radiance at infinity: on the far plane
 //! [light]
 //! direction = [-0.3, -0.5, -1.0]   # the way the light travels, head frame
 //! colour = [0.75, 0.75, 0.75]
@@ -44,6 +45,7 @@ pub struct SceneFile {
     pub name: Option<String>,
     #[serde(default)]
     pub effects: Vec<String>,
+    pub background: Option<[f32; 3]>,
     pub light: Option<LightFile>,
     #[serde(default)]
     pub objects: Vec<ObjectFile>,
@@ -208,6 +210,9 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
                 EFFECTS.join(", ")
             );
         }
+    }
+    if let Some(b) = file.background {
+        s.background = non_negative3(origin, "background", b)?;
     }
     if let Some(l) = &file.light {
         if let Some(d) = l.direction {

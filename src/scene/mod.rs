@@ -106,6 +106,8 @@ pub struct Scene {
     pub light_dir: Vec3,
     pub light: Vec3,
     pub ambient: Vec3,
+    /// Linear radiance at infinity, behind everything (the layers' clear colour).
+    pub background: Vec3,
     /// Animation; empty for a still scene (nothing is uploaded per frame).
     pub spins: Vec<Spin>,
     pub translations: Vec<Translation>,
@@ -122,6 +124,7 @@ impl Scene {
             light_dir: Vec3::new(-0.3, -0.5, -1.0).normalize(),
             light: Vec3::splat(0.75),
             ambient: Vec3::splat(0.25),
+            background: Vec3::ZERO,
             spins: Vec::new(),
             translations: Vec::new(),
             textures: Vec::new(),
