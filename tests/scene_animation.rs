@@ -138,7 +138,7 @@ fn translate_values_are_checked() {
         from_toml(text, "bad.toml", Path::new(".")).unwrap_err()
     );
     assert!(
-        msg.starts_with("bad.toml: effects: ") && msg.contains("animation"),
+        msg.starts_with("bad.toml: objects[0].translate: ") && msg.contains("\"animation\""),
         "{msg}"
     );
 }

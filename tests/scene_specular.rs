@@ -166,11 +166,17 @@ fn specular_path_only_for_specular_scenes() {
             format!("effects = [\"specular\"]\n{obj}material = {{ specular = [0.5, 0.5, 0.5] }}\n"),
             true,
         ),
-        // Unlit: nothing to highlight.
+        // Declared but unused (unlit: nothing to highlight) is allowed, and
+        // the declaration is what builds the path.
         (
             format!(
                 "effects = [\"specular\"]\n{obj}material = {{ specular = [0.5, 0.5, 0.5], unlit = true }}\n"
             ),
+            true,
+        ),
+        // Unlit and undeclared: no specular use, no path.
+        (
+            format!("{obj}material = {{ specular = [0.5, 0.5, 0.5], unlit = true }}\n"),
             false,
         ),
     ] {

@@ -245,12 +245,14 @@ impl ScenePass {
             offset: 0,
             size: std::mem::size_of::<Push>() as u32,
         }];
-        // The scene pass builds only the work the scene calls for: no texture
-        // lookup, image, sampler or set unless some object is textured.
+        // The scene pass builds only the work the scene calls for (its
+        // effects): no texture lookup, image, sampler or set without
+        // "textures", no Blinn-Phong code without "specular".
+        let effects = scene.effects();
         let variant = SceneVariant {
-            checker: scene.objects.iter().any(|o| o.material.checker > 0.0),
-            textures: scene.objects.iter().any(|o| o.material.texture.is_some()),
-            specular: scene.objects.iter().any(|o| o.material.is_specular()),
+            checker: effects.checker,
+            textures: effects.textures,
+            specular: effects.specular,
         };
         let textures = if variant.textures {
             Some(SceneTextures::new(device, &scene.textures)?)

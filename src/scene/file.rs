@@ -23,6 +23,7 @@
 //! translate = { axis = [1, 0, 0], amplitude_m = 0.01, period_s = 2 }  # sinusoidal
 //! ```
 
+use super::effects::{self, Effects};
 use super::{obj, texture, Material, Mesh, Scene, Spin, Translation};
 use anyhow::{bail, Result};
 use glam::{EulerRot, Mat4, Quat, Vec3};
@@ -30,14 +31,7 @@ use serde::Deserialize;
 use std::path::Path;
 
 /// What a scene may declare in `effects`.
-pub const EFFECTS: &[&str] = &[
-    "lighting",
-    "checker",
-    "animation",
-    "vertex_colours",
-    "textures",
-    "specular",
-];
+pub const EFFECTS: &[&str] = effects::NAMES;
 
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
@@ -203,14 +197,16 @@ fn non_negative3(origin: &str, key: &str, v: [f32; 3]) -> Result<Vec3> {
 
 fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
     let mut s = Scene::new(file.name.as_deref().unwrap_or(origin));
+    let mut declared = Effects::default();
     for (i, e) in file.effects.iter().enumerate() {
-        if !EFFECTS.contains(&e.as_str()) {
+        if !declared.set(e) {
             bail!(
                 "{origin}: effects[{i}]: unknown effect '{e}' (effects: {})",
                 EFFECTS.join(", ")
             );
         }
     }
+    s.declared = Some(declared);
     if let Some(b) = file.background {
         s.background = non_negative3(origin, "background", b)?;
     }
@@ -431,26 +427,24 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
                 });
             }
         }
-    }
-    // What the scene declares must cover what it uses.
-    let uses_checker = s.objects.iter().any(|o| o.material.checker > 0.0);
-    if uses_checker && !file.effects.iter().any(|e| e == "checker") {
-        bail!("{origin}: effects: an object has material.checker > 0 but effects does not list \"checker\"");
-    }
-    if let Some(i) = s.objects.iter().position(|o| o.material.texture.is_some()) {
-        if !file.effects.iter().any(|e| e == "textures") {
-            bail!("{origin}: effects: object {i} has a texture map but effects does not list \"textures\"");
+        // What it uses must be declared: the pipeline is built from effects.
+        if let Some(e) = Effects::used_by(&s, first..s.objects.len()).undeclared(&declared) {
+            let m = o.material.as_ref();
+            let given = |f: fn(&MaterialFile) -> bool| m.is_some_and(f);
+            let k = match e {
+                "checker" => "material.checker",
+                "textures" if given(|m| m.texture.is_some()) => "material.texture",
+                "specular" if given(|m| m.specular.is_some()) => "material.specular",
+                "animation" if o.spin.is_some() => "spin",
+                "animation" => "translate",
+                _ => "model",
+            };
+            return Err(err(
+                origin,
+                &key(k),
+                format!("uses \"{e}\", which effects does not list"),
+            ));
         }
-    }
-    if let Some(i) = s.objects.iter().position(|o| o.material.is_specular()) {
-        if !file.effects.iter().any(|e| e == "specular") {
-            bail!("{origin}: effects: object {i} has a specular material but effects does not list \"specular\"");
-        }
-    }
-    if s.is_animated() && !file.effects.iter().any(|e| e == "animation") {
-        bail!(
-            "{origin}: effects: an object spins or moves but effects does not list \"animation\""
-        );
     }
     Ok(s)
 }

@@ -2,6 +2,7 @@
 //! Pure data; the scene pass uploads it.
 
 pub mod builtin;
+pub mod effects;
 pub mod file;
 pub mod mesh;
 pub mod obj;
@@ -113,6 +114,8 @@ pub struct Scene {
     pub translations: Vec<Translation>,
     /// Decoded diffuse maps, shared by the materials that name them.
     pub textures: Vec<Texture>,
+    /// What a scene file declares; None (built-ins, OBJ files): what it uses.
+    pub declared: Option<effects::Effects>,
 }
 
 impl Scene {
@@ -128,6 +131,7 @@ impl Scene {
             spins: Vec::new(),
             translations: Vec::new(),
             textures: Vec::new(),
+            declared: None,
         }
     }
 
@@ -142,6 +146,12 @@ impl Scene {
             model,
             material,
         });
+    }
+
+    /// What the scene pass builds for: the declared effects, or those used.
+    pub fn effects(&self) -> effects::Effects {
+        self.declared
+            .unwrap_or_else(|| effects::Effects::used_by(self, 0..self.objects.len()))
     }
 
     /// Whether anything moves (only then is anything uploaded per frame).
