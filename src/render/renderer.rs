@@ -116,9 +116,11 @@ impl Renderer {
                 height: layout.extent[1],
                 layers,
                 format: options.layer_format.vk(),
+                // TRANSFER_DST: the scene pass clears layers one by one for a background.
                 usage: usage_common
                     | vk::ImageUsageFlags::COLOR_ATTACHMENT
-                    | vk::ImageUsageFlags::STORAGE,
+                    | vk::ImageUsageFlags::STORAGE
+                    | vk::ImageUsageFlags::TRANSFER_DST,
             },
         )?;
         let depth = Image::new(
@@ -427,6 +429,16 @@ impl Renderer {
     /// The scene pass's fragment shader has a texture path.
     pub fn scene_textured(&self) -> bool {
         self.scene.textured()
+    }
+
+    /// The optional paths the scene pass's fragment shader was built with.
+    pub fn scene_variant(&self) -> crate::passes::scene_pass::SceneVariant {
+        self.scene.variant()
+    }
+
+    /// Texture images the scene pass uploaded (0: no image, sampler or set).
+    pub fn scene_texture_images(&self) -> usize {
+        self.scene.texture_images()
     }
 
     /// The scene pass uploads object transforms each frame.

@@ -5,6 +5,7 @@
 //!
 //! ```toml
 //! effects = ["checker", "lighting", "animation"]
+//! background = [0.02, 0.02, 0.03]  # linear radiance at infinity: on the far plane
 //! [light]
 //! direction = [-0.3, -0.5, -1.0]   # the way the light travels, head frame
 //! colour = [0.75, 0.75, 0.75]
@@ -15,18 +16,22 @@
 //! offset_m = [0.01, 0.0]           # x, y beside the line of sight (with diopters)
 //! rotation_deg = [20, 30, 0]       # about x, then y, then z
 //! scale = 0.02                     # or [sx, sy, sz]
-//! material = { colour = [0.8, 0.2, 0.1], checker = 0, unlit = false }
+//! material = { colour = [0.8, 0.2, 0.1], checker = 0, unlit = false,
+//!              texture = "map.png",     # PNG or JPEG, relative to this file
+//!              specular = [0.5, 0.5, 0.5], shininess = 40 }   # Blinn-Phong
 //! spin = { axis = [0, 1, 0], deg_per_s = 90 }
+//! translate = { axis = [1, 0, 0], amplitude_m = 0.01, period_s = 2 }  # sinusoidal
 //! ```
 
-use super::{obj, Material, Mesh, Scene, Spin};
+use super::effects::{self, Effects};
+use super::{obj, texture, Material, Mesh, Scene, Spin, Translation};
 use anyhow::{bail, Result};
 use glam::{EulerRot, Mat4, Quat, Vec3};
 use serde::Deserialize;
 use std::path::Path;
 
 /// What a scene may declare in `effects`.
-pub const EFFECTS: &[&str] = &["lighting", "checker", "animation", "vertex_colours"];
+pub const EFFECTS: &[&str] = effects::NAMES;
 
 #[derive(Deserialize, Debug)]
 #[serde(deny_unknown_fields)]
@@ -34,6 +39,7 @@ pub struct SceneFile {
     pub name: Option<String>,
     #[serde(default)]
     pub effects: Vec<String>,
+    pub background: Option<[f32; 3]>,
     pub light: Option<LightFile>,
     #[serde(default)]
     pub objects: Vec<ObjectFile>,
@@ -66,6 +72,7 @@ pub struct ObjectFile {
     pub scale: Option<Scale>,
     pub material: Option<MaterialFile>,
     pub spin: Option<SpinFile>,
+    pub translate: Option<TranslateFile>,
 }
 
 #[derive(Deserialize, Debug)]
@@ -74,6 +81,18 @@ pub struct MaterialFile {
     pub colour: Option<[f32; 3]>,
     pub checker: Option<f32>,
     pub unlit: Option<bool>,
+    pub texture: Option<String>,
+    pub specular: Option<[f32; 3]>,
+    pub shininess: Option<f32>,
+}
+
+/// offset(t) = axis · amplitude_m · sin(2π t / period_s), about the position.
+#[derive(Deserialize, Debug)]
+#[serde(deny_unknown_fields)]
+pub struct TranslateFile {
+    pub axis: [f32; 3],
+    pub amplitude_m: f32,
+    pub period_s: f32,
 }
 
 #[derive(Deserialize, Debug)]
@@ -178,13 +197,18 @@ fn non_negative3(origin: &str, key: &str, v: [f32; 3]) -> Result<Vec3> {
 
 fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
     let mut s = Scene::new(file.name.as_deref().unwrap_or(origin));
+    let mut declared = Effects::default();
     for (i, e) in file.effects.iter().enumerate() {
-        if !EFFECTS.contains(&e.as_str()) {
+        if !declared.set(e) {
             bail!(
                 "{origin}: effects[{i}]: unknown effect '{e}' (effects: {})",
                 EFFECTS.join(", ")
             );
         }
+    }
+    s.declared = Some(declared);
+    if let Some(b) = file.background {
+        s.background = non_negative3(origin, "background", b)?;
     }
     if let Some(l) = &file.light {
         if let Some(d) = l.direction {
@@ -285,6 +309,32 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
             if let Some(u) = m.unlit {
                 material.unlit = u;
             }
+            if let Some(k) = m.specular {
+                material.specular = non_negative3(origin, &key("material.specular"), k)?;
+            }
+            if let Some(n) = m.shininess {
+                if !(n.is_finite() && n >= 1.0) {
+                    return Err(err(
+                        origin,
+                        &key("material.shininess"),
+                        format!("must be >= 1, got {n}"),
+                    ));
+                }
+                material.shininess = n;
+            }
+            if let Some(t) = &m.texture {
+                // Under a map the colour defaults to white: the map alone is
+                // the reflectance. A map that cannot be loaded is a warning.
+                match texture::load_once(&mut s.textures, &base.join(t)) {
+                    Ok(i) => {
+                        material.texture = Some(i);
+                        if !colour_given {
+                            material.colour = Vec3::ONE;
+                        }
+                    }
+                    Err(w) => eprintln!("warning: {origin}: {}: {w}", key("material.texture")),
+                }
+            }
         }
         let first = s.objects.len();
         match (&o.model, &o.primitive) {
@@ -314,15 +364,22 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
             }
             (Some(model), None) => {
                 let path = base.join(model);
-                let m = obj::load_model(&path).map_err(|e| err(origin, &key("model"), e))?;
-                if colour_given {
-                    // The override wins over the MTL colours.
-                    let mut m = m;
-                    m.parts.iter_mut().for_each(|p| p.diffuse = None);
-                    obj::add_model(&mut s, &m, transform, material);
-                } else {
-                    obj::add_model(&mut s, &m, transform, material);
+                let mut m = obj::load_model(&path).map_err(|e| err(origin, &key("model"), e))?;
+                // Overrides win over the MTL's values.
+                for p in &mut m.parts {
+                    if colour_given {
+                        p.diffuse = Some(material.colour);
+                    }
+                    if let Some(mf) = &o.material {
+                        if mf.specular.is_some() {
+                            p.specular = Some(material.specular);
+                        }
+                        if mf.shininess.is_some() {
+                            p.shininess = Some(material.shininess);
+                        }
+                    }
                 }
+                obj::add_model(&mut s, m, transform, material);
             }
         }
         if let Some(sp) = &o.spin {
@@ -341,14 +398,53 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
                 });
             }
         }
-    }
-    // What the scene declares must cover what it uses.
-    let uses_checker = s.objects.iter().any(|o| o.material.checker > 0.0);
-    if uses_checker && !file.effects.iter().any(|e| e == "checker") {
-        bail!("{origin}: effects: an object has material.checker > 0 but effects does not list \"checker\"");
-    }
-    if !s.spins.is_empty() && !file.effects.iter().any(|e| e == "animation") {
-        bail!("{origin}: effects: an object spins but effects does not list \"animation\"");
+
+        if let Some(tr) = &o.translate {
+            let axis = finite3(origin, &key("translate.axis"), tr.axis)?;
+            if axis.length() == 0.0 {
+                return Err(err(origin, &key("translate.axis"), "must not be zero"));
+            }
+            if !(tr.amplitude_m.is_finite() && tr.amplitude_m >= 0.0) {
+                return Err(err(
+                    origin,
+                    &key("translate.amplitude_m"),
+                    format!("must be >= 0, got {}", tr.amplitude_m),
+                ));
+            }
+            if !(tr.period_s.is_finite() && tr.period_s > 0.0) {
+                return Err(err(
+                    origin,
+                    &key("translate.period_s"),
+                    format!("must be > 0, got {}", tr.period_s),
+                ));
+            }
+            for object in first..s.objects.len() {
+                s.translations.push(Translation {
+                    object,
+                    direction: axis.normalize(),
+                    amplitude_m: tr.amplitude_m,
+                    period_s: tr.period_s,
+                });
+            }
+        }
+        // What it uses must be declared: the pipeline is built from effects.
+        if let Some(e) = Effects::used_by(&s, first..s.objects.len()).undeclared(&declared) {
+            let m = o.material.as_ref();
+            let given = |f: fn(&MaterialFile) -> bool| m.is_some_and(f);
+            let k = match e {
+                "checker" => "material.checker",
+                "textures" if given(|m| m.texture.is_some()) => "material.texture",
+                "specular" if given(|m| m.specular.is_some()) => "material.specular",
+                "animation" if o.spin.is_some() => "spin",
+                "animation" => "translate",
+                _ => "model",
+            };
+            return Err(err(
+                origin,
+                &key(k),
+                format!("uses \"{e}\", which effects does not list"),
+            ));
+        }
     }
     Ok(s)
 }
