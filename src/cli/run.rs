@@ -169,7 +169,13 @@ pub fn run(a: &RunArgs) -> Result<()> {
                 presenter.stalls.insert(f, ms);
             }
         }
-        let mut pacer = Pacer::new(PacerConfig::new((1e9 / nominal_hz) as u64));
+        // Measure the display's period first (a scene slower than a refresh
+        // would only ever show multiples of it).
+        let measured = presenter.measure_refresh(24)?;
+        let mut pacer = Pacer::new(match measured {
+            Some(p) => PacerConfig::measured(p as u64),
+            None => PacerConfig::new((1e9 / nominal_hz) as u64),
+        });
         let mut sync: Option<Box<dyn Write>> = match &a.sync_out {
             None => None,
             Some(p) if p.as_os_str() == "-" => Some(Box::new(std::io::stdout())),
@@ -261,6 +267,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
             let mut json = serde_json::to_value(&stats)?;
             json["device"] = ctx.device.info().name.clone().into();
             json["nominal_refresh_hz"] = nominal_hz.into();
+            json["measured_refresh_ms"] = measured.map(|p| p / 1e6).into();
             json["swapchains"] = presenter.recreated.into();
             json["swapchain_images"] = presenter.image_count().into();
             json["per_frame"] = serde_json::to_value(&records)?;

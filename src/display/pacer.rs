@@ -27,10 +27,10 @@
 //! previous frame again.
 //!
 //! The estimate is robust to a nominal rate that is simply wrong (Weston's
-//! headless output reports 60 Hz and repaints every 25 ms): frames are never
-//! shown faster than the display refreshes, so the lower quartile of recent
-//! intervals is one period as long as a quarter of the frames are on time;
-//! the period is the median of the intervals within 10 % of it.
+//! headless output reports 60 Hz and repaints every 25 ms): see
+//! `period_from_intervals`. `dioptra run` measures the period first (as
+//! Psychtoolbox does), so that a scene slower than a period, which shows
+//! only multiples of it, still counts its misses right.
 
 use crate::stats::median;
 use std::collections::VecDeque;
@@ -62,6 +62,10 @@ pub struct PacerConfig {
     /// Always finish this long before the target: vblanks jitter, and the
     /// compositor latches a little before it scans out.
     pub safety_ns: u64,
+    /// The nominal period was measured on the display itself: refine it only
+    /// with intervals within 10 % of it. (A scene slower than a period shows
+    /// nothing but multiples of it, from which the period cannot be told.)
+    pub measured: bool,
 }
 
 impl PacerConfig {
@@ -72,8 +76,35 @@ impl PacerConfig {
             margin_step: 0.04,
             history: 64,
             safety_ns: 1_000_000,
+            measured: false,
         }
     }
+
+    /// For a period measured on the display (see `measured`).
+    pub fn measured(period_ns: u64) -> Self {
+        PacerConfig {
+            measured: true,
+            ..PacerConfig::new(period_ns)
+        }
+    }
+}
+
+/// The period from intervals between frames shown: frames are never shown
+/// faster than the display refreshes, so the lower quartile is one period
+/// as long as a quarter of them are on time; the period is the median of the
+/// intervals within 10 % of it (a compositor restarting its cycle on a late
+/// frame gives 1.2 to 1.5 periods, which must not pull it up). `None` from
+/// no intervals.
+pub fn period_from_intervals(intervals: &[f64]) -> Option<f64> {
+    let mut v: Vec<f64> = intervals.iter().copied().filter(|i| *i > 0.0).collect();
+    if v.is_empty() {
+        return None;
+    }
+    v.sort_by(|a, b| a.total_cmp(b));
+    let q25 = v[v.len() / 4];
+    Some(median(
+        v.iter().copied().filter(|&i| (i - q25).abs() <= 0.1 * q25),
+    ))
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -85,9 +116,6 @@ pub struct FramePlan {
     pub target_ns: u64,
     /// Refresh count of the target, from the first observed present.
     pub target_refresh: u64,
-    /// After this a frame handed over surely misses its target (the upper end
-    /// of the deadline bracket; it aims earlier).
-    pub deadline_ns: u64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -244,7 +272,6 @@ impl Pacer {
                 wake_ns: now,
                 target_ns: now + (render + lead) as u64,
                 target_refresh: 0,
-                deadline_ns: now + (render + lead - sure_lead) as u64,
             },
             Some((at, refresh)) => {
                 // The first refresh after the anchor that a frame started now
@@ -266,7 +293,6 @@ impl Pacer {
                     wake_ns: (handover - render) as u64,
                     target_ns: target as u64,
                     target_refresh: refresh + k,
-                    deadline_ns: (target - sure_lead).max(0.0) as u64,
                 }
             }
         }
@@ -370,11 +396,25 @@ impl Pacer {
         if let (Some((at, _)), true) = (self.anchor, self.last_exact) {
             self.learn_deadline(shown_ns - at, commit_ns, at);
         }
-        // Rendering's part of the miss: refreshes it surely missed by lateness.
-        let late_refreshes = if commit_ns > plan.deadline_ns {
-            ((commit_ns - plan.deadline_ns) as f64 / self.period_ns).ceil() as u32
-        } else {
-            0
+        // Rendering's part of the miss: refreshes between the previous
+        // frame's and the first whose deadline (at its surest) was after
+        // this frame's hand-over. A stall, or a scene slower than a period,
+        // counts; a display that showed a frame handed over in time late
+        // does not.
+        let late_refreshes = match (self.anchor, self.last_exact) {
+            (Some((at, _)), true) => {
+                let deadline = at as f64
+                    + self
+                        .deadline_hi
+                        .unwrap_or(self.period_ns)
+                        .min(self.period_ns);
+                if commit_ns as f64 > deadline {
+                    ((commit_ns as f64 - deadline) / self.period_ns).ceil() as u32
+                } else {
+                    0
+                }
+            }
+            _ => late_by,
         }
         .min(missed);
         self.seen_exact = true;
@@ -417,11 +457,19 @@ impl Pacer {
     }
 
     fn estimate_period(&self) -> f64 {
-        let mut v: Vec<f64> = self.intervals.iter().copied().collect();
-        v.sort_by(|a, b| a.total_cmp(b));
-        let q25 = v[v.len() / 4];
-        // Within 10 %: a compositor restarting its cycle on a late frame
-        // gives 1.2 to 1.5 periods, which must not pull the estimate up.
-        median(v.iter().copied().filter(|&i| (i - q25).abs() <= 0.1 * q25))
+        let v: Vec<f64> = self.intervals.iter().copied().collect();
+        if self.cfg.measured {
+            let nominal = self.cfg.nominal_period_ns as f64;
+            let near: Vec<f64> = v
+                .into_iter()
+                .filter(|&i| (i - nominal).abs() <= 0.1 * nominal)
+                .collect();
+            return if near.is_empty() {
+                self.period_ns
+            } else {
+                median(near)
+            };
+        }
+        period_from_intervals(&v).unwrap_or(self.period_ns)
     }
 }

@@ -109,6 +109,9 @@ impl ApplicationHandler for WindowEvents {
     }
 }
 
+/// Frame indices for the refresh measurement, apart from the frame loop's.
+const MEASURE_BASE: u64 = 1 << 62;
+
 /// Presents the renderer's display image into the window.
 pub struct WindowPresenter<'a> {
     pub renderer: Renderer,
@@ -208,6 +211,89 @@ impl<'a> WindowPresenter<'a> {
     /// Whether there is anything to present to (a minimised window has zero size).
     pub fn visible(&self) -> bool {
         self.size[0] > 0 && self.size[1] > 0
+    }
+
+    /// What the compositor reported since the last call, on our clock.
+    fn poll_shown(&mut self, now: u64) -> Result<Vec<Shown>> {
+        let Some(fb) = self.feedback.as_mut() else {
+            return Ok(Vec::new());
+        };
+        let clk = fb.clock_id();
+        let frames = fb.poll()?;
+        // The compositor's clock to ours, sampled now (both monotonic).
+        let offset = clk
+            .and_then(super::clock::clock_id_now_ns)
+            .map(|theirs| self.clock.now_ns() as i128 - theirs as i128);
+        Ok(frames
+            .into_iter()
+            .map(|f| match (f, offset) {
+                (FrameFeedback::Presented { index, at_ns, .. }, Some(off)) => Shown {
+                    index,
+                    at_ns: (at_ns as i128 + off).max(0) as u64,
+                    observed: true,
+                },
+                (FrameFeedback::Presented { index, .. }, None)
+                | (FrameFeedback::Discarded { index }, _) => Shown {
+                    index,
+                    at_ns: now,
+                    observed: false,
+                },
+            })
+            .collect())
+    }
+
+    /// Measures the display's refresh period (ns) the way Psychtoolbox does:
+    /// shows one rendered image `n` times as fast as FIFO takes it and takes
+    /// the period from the times the compositor reports. `None` without
+    /// present feedback (X11), or if too few frames were reported.
+    pub fn measure_refresh(&mut self, n: u64) -> Result<Option<f64>> {
+        if self.feedback.is_none() {
+            return Ok(None);
+        }
+        if self.acquired.is_none() {
+            self.acquire()?;
+        }
+        self.renderer.frame_for(None, Some(0.0))?;
+        let mut shown = Vec::new();
+        for i in 0..n {
+            self.blit()?;
+            let plan = FramePlan {
+                index: MEASURE_BASE + i,
+                wake_ns: 0,
+                target_ns: 0,
+                target_refresh: 0,
+            };
+            let (index, _) = self.acquired.take().context("no image acquired")?;
+            if let Some(fb) = self.feedback.as_mut() {
+                fb.request(plan.index);
+            }
+            let ok = self
+                .swapchain
+                .as_ref()
+                .context("no swapchain")?
+                .present(index)?;
+            shown.extend(self.poll_shown(self.clock.now_ns())?);
+            if !ok {
+                self.recreate()?;
+            }
+            self.acquire()?;
+        }
+        // The last few are shown within a few periods.
+        let until = self.clock.now_ns() + 1_000_000_000;
+        while (shown.len() as u64) < n && self.clock.now_ns() < until {
+            std::thread::sleep(std::time::Duration::from_millis(2));
+            shown.extend(self.poll_shown(self.clock.now_ns())?);
+        }
+        let times: Vec<f64> = shown
+            .iter()
+            .filter(|s| s.observed && s.index >= MEASURE_BASE)
+            .map(|s| s.at_ns as f64)
+            .collect();
+        if times.len() < 8 {
+            return Ok(None);
+        }
+        let intervals: Vec<f64> = times.windows(2).map(|w| w[1] - w[0]).collect();
+        Ok(super::pacer::period_from_intervals(&intervals))
     }
 
     /// Copies the display image into the acquired swapchain image and waits.
@@ -310,32 +396,13 @@ impl Presenter for WindowPresenter<'_> {
         let before = self.clock.now_ns();
         let ok = self.swapchain.as_ref().unwrap().present(index)?;
         let now = self.clock.now_ns();
-        let shown = match self.feedback.as_mut() {
-            Some(fb) => {
-                let clk = fb.clock_id();
-                let frames = fb.poll()?;
-                // The compositor's clock to ours, sampled now (both monotonic).
-                let offset = clk
-                    .and_then(super::clock::clock_id_now_ns)
-                    .map(|theirs| self.clock.now_ns() as i128 - theirs as i128);
-                frames
-                    .into_iter()
-                    .map(|f| match (f, offset) {
-                        (FrameFeedback::Presented { index, at_ns, .. }, Some(off)) => Shown {
-                            index,
-                            at_ns: (at_ns as i128 + off).max(0) as u64,
-                            observed: true,
-                        },
-                        (FrameFeedback::Presented { index, .. }, None)
-                        | (FrameFeedback::Discarded { index }, _) => Shown {
-                            index,
-                            at_ns: now,
-                            observed: false,
-                        },
-                    })
-                    .collect()
-            }
-            None => {
+        let shown = match self.feedback.is_some() {
+            true => self
+                .poll_shown(now)?
+                .into_iter()
+                .filter(|s| s.index < MEASURE_BASE)
+                .collect(),
+            false => {
                 // FIFO on Wayland (Mesa): the present waits for the frame
                 // callback of the previous one. If it had to wait, its return
                 // is when the previous frame was shown; if not, that frame was
