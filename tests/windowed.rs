@@ -299,7 +299,9 @@ fn survives_a_resize_storm() {
 /// Sequential mode: every frame names one plane, and a sync line per frame
 /// goes out for the lens driver. (That the plane follows the refresh count,
 /// and is re-phased after a miss, is tested against a simulated display in
-/// tests/pacer.rs; here the compositor's timing is not observable enough.)
+/// tests/pacer.rs. Weston has no timed presents: a frame lands at the
+/// refresh its hand-over falls in, which the pacer can place one off;
+/// `phase_slips` counts the frames shown at another refresh than planned.)
 #[test]
 fn sequential_mode_writes_a_sync_line_per_frame() {
     let w = Weston::start("seq");
@@ -331,7 +333,14 @@ fn sequential_mode_writes_a_sync_line_per_frame() {
         let name = ["near", "mid", "far"][plane as usize];
         assert!(line.ends_with(&format!("plane {plane} {name}")), "{line}");
     }
-    assert!(s["phase_slips"].is_u64());
+    let slips = s["phase_slips"].as_u64().unwrap();
+    let off = s["per_frame"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|f| f["shown_refresh"] != f["target_refresh"])
+        .count() as u64;
+    assert_eq!(slips, off);
     std::fs::remove_file(&path).ok();
     std::fs::remove_file(&sync).ok();
 }

@@ -73,7 +73,11 @@ pub struct RunStats {
     pub cpu_ms: Summary3,
     pub gpu_ms: Summary3,
     pub feedback: super::pacer::Feedback,
-    /// Sequential mode: refreshes by which the plane sequence slipped (and was re-phased).
+    /// Sequential mode: frames shown at another refresh than the one they
+    /// were rendered for, hence with another plane than the lens showed then.
+    /// Later frames are planned from the refresh count observed, so the phase
+    /// is restored; without timed presents (Weston) a frame can also land a
+    /// refresh early, which this counts too.
     pub phase_slips: Option<u64>,
 }
 
@@ -114,7 +118,12 @@ impl RunStats {
             cpu_ms: Summary3::of(&frames.iter().map(|f| f.cpu_ms).collect::<Vec<_>>()),
             gpu_ms: Summary3::of(&frames.iter().map(|f| f.gpu_ms).collect::<Vec<_>>()),
             feedback,
-            phase_slips: sequential.then_some(missed),
+            phase_slips: sequential.then(|| {
+                frames
+                    .iter()
+                    .filter(|f| f.shown_refresh != f.target_refresh)
+                    .count() as u64
+            }),
         }
     }
 
