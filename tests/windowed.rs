@@ -222,38 +222,56 @@ fn paced_cadence_matches_the_compositor() {
     std::fs::remove_file(&paced).ok();
 }
 
-/// Stalls injected into rendering (whole refresh periods, as the pacer
-/// estimates them when the frame starts) are counted exactly: the stalled
-/// frame is handed over that many refreshes after its deadline, and the
-/// viewer saw at least that many repeated refreshes (more only if the
-/// compositor was late as well). Every total in the statistics is the sum
-/// of the per-frame records.
+/// Stalls injected into rendering are counted exactly: frames held until
+/// they miss 2 and 3 refreshes (`--inject-stall F:Np`: N - 1/2 periods past
+/// their deadline, whatever their render time) are counted as handed over 2
+/// and 3 refreshes late, and the viewer saw at least that many repeated
+/// refreshes (more only if the compositor was late as well). Every total in
+/// the statistics is the sum of the per-frame records.
 #[test]
 fn injected_stalls_are_counted_exactly() {
     let w = Weston::start_sized("stalls", [320, 200]);
     let path = temp("stalls");
-    let s = stats(
-        &w.run(&[
-            "--calibration",
-            &laptop(),
-            "--frames",
-            "200",
-            "--inject-stall",
-            "70:2p",
-            "--inject-stall",
-            "140:3p",
-            "--stats",
-            path.to_str().unwrap(),
-        ]),
-        &path,
-    );
+    let stalls = [(70usize, 2u64), (140, 3)];
+    // The hold sets the lateness only if rendering itself finished before
+    // the hold ended; a frame whose rendering took longer (this machine
+    // stalls for 100 ms now and then) is not a test of the count: run again.
+    let mut tries = 0;
+    let s = loop {
+        tries += 1;
+        let s = stats(
+            &w.run(&[
+                "--calibration",
+                &laptop(),
+                "--frames",
+                "200",
+                "--inject-stall",
+                "70:2p",
+                "--inject-stall",
+                "140:3p",
+                "--stats",
+                path.to_str().unwrap(),
+            ]),
+            &path,
+        );
+        let period = s["refresh_period_ms"].as_f64().unwrap() * 1e6;
+        let held = stalls.iter().all(|&(i, n)| {
+            let f = &s["per_frame"][i];
+            let hold_end = f["deadline_ns"].as_f64().unwrap() + (n as f64 - 0.5) * period;
+            f["submit_ns"].as_f64().unwrap() < hold_end + 0.25 * period
+        });
+        if held || tries == 3 {
+            break s;
+        }
+        eprintln!("rendering outlasted a hold; again");
+    };
     let frames = s["per_frame"].as_array().unwrap();
     let at = |i: usize, key: &str| frames[i][key].as_u64().unwrap();
-    assert_eq!(at(70, "index"), 70);
-    assert_eq!(at(70, "late_refreshes"), 2, "{}", frames[70]);
-    assert_eq!(at(140, "late_refreshes"), 3, "{}", frames[140]);
-    assert!(at(70, "missed") >= 2, "{}", frames[70]);
-    assert!(at(140, "missed") >= 3, "{}", frames[140]);
+    for (i, n) in stalls {
+        assert_eq!(at(i, "index"), i as u64);
+        assert_eq!(at(i, "late_refreshes"), n, "{}", frames[i]);
+        assert!(at(i, "missed") >= n, "{}", frames[i]);
+    }
     let sum = |key: &str| frames.iter().map(|f| f[key].as_u64().unwrap()).sum::<u64>();
     assert_eq!(s["missed_frames"].as_u64().unwrap(), sum("missed"));
     assert_eq!(
@@ -261,7 +279,7 @@ fn injected_stalls_are_counted_exactly() {
         sum("late_refreshes")
     );
     eprintln!(
-        "missed {} ({} by rendering), injected 5",
+        "missed {} ({} by rendering), injected 5, {tries} run(s)",
         s["missed_frames"], s["missed_by_render"]
     );
     std::fs::remove_file(&path).ok();

@@ -51,8 +51,9 @@ pub struct RunArgs {
     /// Sequential mode: a line per frame naming the plane, to this file or FIFO (`-`: stdout).
     #[arg(long)]
     pub sync_out: Option<PathBuf>,
-    /// Inject a render stall: FRAME:MS, or FRAME:Np for N refresh periods
-    /// (as estimated when that frame starts); repeatable, for testing miss counting.
+    /// Inject a render stall: FRAME:MS sleeps that long in rendering;
+    /// FRAME:Np holds the frame until it misses N refreshes (N - 1/2 periods
+    /// past its deadline). Repeatable, for testing miss counting.
     #[arg(long, value_parser = parse_stall)]
     pub inject_stall: Vec<(u64, Stall)>,
     /// Start every frame at once and let FIFO alone hold it back: measures
@@ -69,28 +70,23 @@ pub struct RunArgs {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Stall {
     Ms(f64),
-    Periods(f64),
+    Refreshes(u32),
 }
 
 fn parse_stall(s: &str) -> Result<(u64, Stall), String> {
     let (f, v) = s.split_once(':').ok_or("expected FRAME:MS or FRAME:Np")?;
     let f = f.parse().map_err(|_| format!("bad frame '{f}'"))?;
-    let (num, periods) = match v.strip_suffix('p') {
-        Some(n) => (n, true),
-        None => (v, false),
-    };
-    let x: f64 = num.parse().map_err(|_| format!("bad duration '{v}'"))?;
-    if !(x.is_finite() && x >= 0.0) {
-        return Err(format!("bad duration '{v}'"));
+    if let Some(n) = v.strip_suffix('p') {
+        let n: u32 = n
+            .parse()
+            .map_err(|_| format!("bad refresh count '{v}' (a whole number, then p)"))?;
+        return Ok((f, Stall::Refreshes(n)));
     }
-    Ok((
-        f,
-        if periods {
-            Stall::Periods(x)
-        } else {
-            Stall::Ms(x)
-        },
-    ))
+    let ms: f64 = v.parse().map_err(|_| format!("bad milliseconds '{v}'"))?;
+    if !(ms.is_finite() && ms >= 0.0) {
+        return Err(format!("bad milliseconds '{v}'"));
+    }
+    Ok((f, Stall::Ms(ms)))
 }
 
 pub fn run(a: &RunArgs) -> Result<()> {
@@ -165,9 +161,10 @@ pub fn run(a: &RunArgs) -> Result<()> {
         };
         let mut presenter = WindowPresenter::new(renderer, surface, size, &clock, feedback)?;
         for &(f, stall) in &a.inject_stall {
-            if let Stall::Ms(ms) = stall {
-                presenter.stalls.insert(f, ms);
-            }
+            match stall {
+                Stall::Ms(ms) => presenter.stalls.insert(f, ms).map(|_| ()),
+                Stall::Refreshes(n) => presenter.late_by_refreshes.insert(f, n).map(|_| ()),
+            };
         }
         // Measure the display's period first (a scene slower than a refresh
         // would only ever show multiples of it).
@@ -201,11 +198,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
                 bail!(e);
             }
             let frame = records.len() as u64 + frame_loop.pending() as u64;
-            for &(f, stall) in &a.inject_stall {
-                if let (true, Stall::Periods(n)) = (f == frame, stall) {
-                    presenter.stalls.insert(f, n * pacer.period_ns() / 1e6);
-                }
-            }
+            presenter.period_ns = pacer.period_ns();
             if (frame as u32) < a.resize_storm {
                 let k = frame as u32;
                 let want = winit::dpi::PhysicalSize::new(320 + 37 * (k % 17), 200 + 23 * (k % 11));

@@ -105,6 +105,7 @@ impl FrameLoop {
                     submit_ns: p.submit,
                     commit_ns: p.commit,
                     target_ns: p.plan.target_ns,
+                    deadline_ns: p.plan.deadline_ns,
                     shown_ns: shown,
                     missed: outcome.missed,
                     late_refreshes: outcome.late_refreshes,

@@ -116,6 +116,9 @@ pub struct FramePlan {
     pub target_ns: u64,
     /// Refresh count of the target, from the first observed present.
     pub target_refresh: u64,
+    /// A frame handed over after this surely misses its target (the upper
+    /// end of the deadline bracket; frames aim earlier).
+    pub deadline_ns: u64,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -272,6 +275,7 @@ impl Pacer {
                 wake_ns: now,
                 target_ns: now + (render + lead) as u64,
                 target_refresh: 0,
+                deadline_ns: now + (render + lead - sure_lead) as u64,
             },
             Some((at, refresh)) => {
                 // The first refresh after the anchor that a frame started now
@@ -293,6 +297,7 @@ impl Pacer {
                     wake_ns: (handover - render) as u64,
                     target_ns: target as u64,
                     target_refresh: refresh + k,
+                    deadline_ns: (target - sure_lead).max(0.0) as u64,
                 }
             }
         }

@@ -12,6 +12,8 @@ pub struct FrameRecord {
     /// When vkQueuePresentKHR returned (FIFO may hold it until a refresh).
     pub commit_ns: u64,
     pub target_ns: u64,
+    /// Handed over after this, the frame surely missed its target.
+    pub deadline_ns: u64,
     /// When the frame became visible (feedback or observed cadence).
     pub shown_ns: u64,
     /// Refreshes before this frame that showed the previous one again.

@@ -129,6 +129,13 @@ pub struct WindowPresenter<'a> {
     start_ns: u64,
     /// Extra render time injected at these frames (ms), for tests of miss counting.
     pub stalls: BTreeMap<u64, f64>,
+    /// Frames to hand over this many refreshes late: held until that many
+    /// periods, less half of one, after their deadline. (Counted against the
+    /// deadline, not added to a render time that varies, so the number of
+    /// refreshes missed is what was asked for.)
+    pub late_by_refreshes: BTreeMap<u64, u32>,
+    /// The period the pacer estimates, for `late_by_refreshes`.
+    pub period_ns: f64,
     /// The compositor's word on when each frame was shown, where it gives it.
     feedback: Option<PresentationFeedback>,
     device: Arc<Device>,
@@ -174,6 +181,8 @@ impl<'a> WindowPresenter<'a> {
             clock,
             start_ns: clock.now_ns(),
             stalls: BTreeMap::new(),
+            late_by_refreshes: BTreeMap::new(),
+            period_ns: 0.0,
             feedback,
             device,
         };
@@ -262,6 +271,7 @@ impl<'a> WindowPresenter<'a> {
                 wake_ns: 0,
                 target_ns: 0,
                 target_refresh: 0,
+                deadline_ns: 0,
             };
             let (index, _) = self.acquired.take().context("no image acquired")?;
             if let Some(fb) = self.feedback.as_mut() {
@@ -381,6 +391,10 @@ impl Presenter for WindowPresenter<'_> {
         let times = self.renderer.frame_for(plane, Some(t))?;
         if let Some(ms) = self.stalls.get(&plan.index) {
             std::thread::sleep(std::time::Duration::from_secs_f64(ms / 1e3));
+        }
+        if let Some(&n) = self.late_by_refreshes.get(&plan.index) {
+            let until = plan.deadline_ns as f64 + (n as f64 - 0.5) * self.period_ns;
+            self.clock.sleep_until_ns(until as u64);
         }
         // The copy into the swapchain image is part of the frame's budget:
         // only vkQueuePresentKHR is left for `present`.
