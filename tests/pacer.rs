@@ -46,11 +46,21 @@ impl SimDisplay<'_> {
     }
 }
 
+/// Rendering takes `render_ns` plus any stall for the frame; GPU ms.
+fn sim_render(
+    clock: &SimClock,
+    render_ns: u64,
+    stalls: &BTreeMap<u64, u64>,
+    plan: &FramePlan,
+) -> f64 {
+    let t = render_ns + stalls.get(&plan.index).copied().unwrap_or(0);
+    clock.0.set(clock.0.get() + t);
+    t as f64 / 1e6
+}
+
 impl Presenter for SimDisplay<'_> {
     fn render(&mut self, plan: &FramePlan, _plane: Option<usize>) -> anyhow::Result<f64> {
-        let t = self.render_ns + self.stalls.get(&plan.index).copied().unwrap_or(0);
-        self.clock.0.set(self.clock.0.get() + t);
-        Ok(t as f64 / 1e6)
+        Ok(sim_render(self.clock, self.render_ns, &self.stalls, plan))
     }
     fn present(&mut self, plan: &FramePlan) -> anyhow::Result<Vec<Shown>> {
         let submit = self.clock.now_ns();
@@ -280,9 +290,7 @@ impl SimCompositor<'_> {
 
 impl Presenter for SimCompositor<'_> {
     fn render(&mut self, plan: &FramePlan, _plane: Option<usize>) -> anyhow::Result<f64> {
-        let t = self.render_ns + self.stalls.get(&plan.index).copied().unwrap_or(0);
-        self.clock.0.set(self.clock.0.get() + t);
-        Ok(t as f64 / 1e6)
+        Ok(sim_render(self.clock, self.render_ns, &self.stalls, plan))
     }
     fn present(&mut self, plan: &FramePlan) -> anyhow::Result<Vec<Shown>> {
         let handed = self.clock.now_ns();
