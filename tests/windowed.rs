@@ -345,11 +345,17 @@ fn sequential_mode_writes_a_sync_line_per_frame() {
         .lines()
         .map(String::from)
         .collect();
-    assert_eq!(lines.len(), 30);
+    // A line for every frame handed over, the ones still in flight at exit too.
+    assert!(lines.len() >= 30, "{} lines", lines.len());
     for (line, f) in lines.iter().zip(s["per_frame"].as_array().unwrap()) {
         let plane = f["plane"].as_u64().expect("a plane per frame");
         let name = ["near", "mid", "far"][plane as usize];
         assert!(line.ends_with(&format!("plane {plane} {name}")), "{line}");
+        let refresh = &f["target_refresh"];
+        assert!(
+            line.starts_with(&format!("frame {} refresh {refresh} ", f["index"])),
+            "{line}"
+        );
     }
     let slips = s["phase_slips"].as_u64().unwrap();
     let off = s["per_frame"]

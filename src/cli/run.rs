@@ -218,17 +218,21 @@ pub fn run(a: &RunArgs) -> Result<()> {
                 std::thread::sleep(Duration::from_millis(10));
                 continue;
             }
-            for rec in frame_loop.step(&mut pacer, &clock, &mut presenter, planes)? {
+            let done = frame_loop.step(&mut pacer, &clock, &mut presenter, planes)?;
+            // The lens driver hears of a frame as it is handed over, not
+            // once it has been shown.
+            if let (Some(out), Some((plan, Some(p)))) = (sync.as_mut(), frame_loop.handed_over) {
+                writeln!(
+                    out,
+                    "{}",
+                    sync_line(plan.index, plan.target_refresh, p, &cal.planes[p].name)
+                )
+                .and_then(|_| out.flush())
+                .context("--sync-out")?;
+            }
+            for rec in done {
                 if a.frames.is_some_and(|n| records.len() as u64 >= n) {
                     break;
-                }
-                if let (Some(out), Some(p)) = (sync.as_mut(), rec.plane) {
-                    writeln!(
-                        out,
-                        "{}",
-                        sync_line(rec.index, rec.target_refresh, p, &cal.planes[p].name)
-                    )
-                    .context("--sync-out")?;
                 }
                 if a.hud {
                     let missed: u64 = records

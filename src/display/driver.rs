@@ -54,6 +54,8 @@ pub struct FrameLoop {
     /// Start each frame at once, as fast as FIFO takes them (to measure the
     /// display's own cadence, or for a scene slower than a period anyway).
     pub unpaced: bool,
+    /// The frame the last step handed over, and its plane (sequential mode).
+    pub handed_over: Option<(FramePlan, Option<usize>)>,
 }
 
 impl FrameLoop {
@@ -79,6 +81,7 @@ impl FrameLoop {
         let submit = clock.now_ns();
         let shown = presenter.present(&plan)?;
         let commit = clock.now_ns();
+        self.handed_over = Some((plan, plane));
         self.pending.push(Pending {
             plan,
             wake,
