@@ -8,7 +8,7 @@ use dioptra::gpu::context::{ContextOptions, GpuContext};
 use dioptra::render::renderer::{LayerFormat, RenderOptions, Renderer};
 use dioptra::scene::file::from_toml;
 use glam::DVec3;
-use scene_support::{hit_z, pixel_ray, tiny_calibration};
+use scene_support::{hit_z, pixel_ray, pixel_width_at, tiny_calibration};
 use std::path::Path;
 
 const SIDE: f64 = 0.012;
@@ -60,10 +60,7 @@ translate = {{ axis = [3, 1, 0], amplitude_m = {AMPLITUDE}, period_s = {PERIOD} 
         let centre = DVec3::new(0.002, -0.001, -d) + axis * s;
         let (mut lit, mut ties) = (0, 0);
         for (v, view) in r.layout.views.iter().enumerate() {
-            let rect = &cal.planes[view.plane].rect;
-            let px_m = (rect.lower_right - rect.lower_left).length() / view.layer_size[0] as f64
-                * d
-                / cal.planes[view.plane].distance_m;
+            let px_m = pixel_width_at(&cal, view, d);
             for y in 0..view.layer_size[1] {
                 for x in 0..view.layer_size[0] {
                     let (o, dir) = pixel_ray(&cal, &r.layout, v, x, y);

@@ -9,7 +9,7 @@ use dioptra::optics::FilterKind;
 use dioptra::render::renderer::{Placement, RenderOptions, Renderer};
 use dioptra::scene::file::from_toml;
 use glam::DVec3;
-use scene_support::{hit_z, pixel_ray, tiny_calibration};
+use scene_support::{hit_z, pixel_ray, pixel_width_at, tiny_calibration};
 use std::path::Path;
 
 const BG: [f32; 3] = [0.2, 0.1, 0.05];
@@ -60,10 +60,7 @@ material = {{ colour = [1, 1, 1], unlit = true }}
             } else {
                 0.0
             };
-            let rect = &cal.planes[view.plane].rect;
-            let px_m = (rect.lower_right - rect.lower_left).length() / view.layer_size[0] as f64
-                * d
-                / cal.planes[view.plane].distance_m;
+            let px_m = pixel_width_at(&cal, view, d);
             for y in 0..view.layer_size[1] {
                 for x in 0..view.layer_size[0] {
                     let (o, dir) = pixel_ray(&cal, &r.layout, v, x, y);

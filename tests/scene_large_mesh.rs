@@ -9,7 +9,7 @@ use dioptra::gpu::context::{ContextOptions, GpuContext};
 use dioptra::render::renderer::{RenderOptions, Renderer};
 use dioptra::scene::obj::load_scene;
 use glam::DVec3;
-use scene_support::{pixel_ray, ray_distance, temp_dir, tiny_calibration};
+use scene_support::{pixel_ray, pixel_width_at, ray_distance, temp_dir, tiny_calibration};
 use std::io::Write;
 use std::time::Instant;
 
@@ -95,11 +95,8 @@ fn million_triangle_sphere_matches_the_analytic_silhouette() {
     let (centre, radius) = (DVec3::new(0.0, 0.0, -0.394), 0.02);
     let mut covered = 0;
     for (v, view) in r.layout.views.iter().enumerate() {
-        let rect = &cal.planes[view.plane].rect;
         // One pixel's width at the sphere's distance.
-        let px_m = (rect.lower_right - rect.lower_left).length() / view.layer_size[0] as f64
-            * 0.394
-            / cal.planes[view.plane].distance_m;
+        let px_m = pixel_width_at(&cal, view, 0.394);
         for y in 0..view.layer_size[1] {
             for x in 0..view.layer_size[0] {
                 let (o, dir) = pixel_ray(&cal, &r.layout, v, x, y);

@@ -10,7 +10,7 @@ use dioptra::gpu::context::{ContextOptions, GpuContext};
 use dioptra::render::renderer::{LayerFormat, RenderOptions, Renderer};
 use dioptra::scene::file::from_toml;
 use glam::DVec3;
-use scene_support::{hit_z, pixel_ray};
+use scene_support::{hit_z, pixel_ray, pixel_width_at};
 use std::path::Path;
 
 const KD: f64 = 0.3;
@@ -110,9 +110,7 @@ material = {{ colour = [{KD}, {KD}, {KD}], specular = [{}, {}, {}], shininess = 
         }
         let (cx, cy) = (sx / sw, sy / sw);
         let e = view.eye_position.as_dvec3();
-        let rect = &cal.planes[view.plane].rect;
-        let px_m = (rect.lower_right - rect.lower_left).length() / view.layer_size[0] as f64 * d
-            / cal.planes[view.plane].distance_m;
+        let px_m = pixel_width_at(&cal, view, d);
         // The centroid pixel's ray (rounded to a pixel, then the remainder).
         let (o, dir) = pixel_ray(&cal, &r.layout, v, cx as u32, cy as u32);
         let p = hit_z(o, dir, -d);

@@ -53,3 +53,14 @@ pub fn temp_dir(name: &str) -> std::path::PathBuf {
     std::fs::create_dir_all(&d).unwrap();
     d
 }
+
+/// One layer pixel's width (m) at `distance_m` from the eyes, for view `view`.
+pub fn pixel_width_at(
+    cal: &Calibration,
+    view: &dioptra::render::layout::ViewParams,
+    distance_m: f64,
+) -> f64 {
+    let rect = &cal.planes[view.plane].rect;
+    (rect.lower_right - rect.lower_left).length() / view.layer_size[0] as f64 * distance_m
+        / cal.planes[view.plane].distance_m
+}
