@@ -83,6 +83,21 @@ impl Presenter for SimDisplay<'_> {
 
 const PERIOD: u64 = 16_666_667;
 
+/// `frames` frames of the real frame loop against `presenter`.
+fn run(
+    presenter: &mut dyn Presenter,
+    p: &mut Pacer,
+    clock: &SimClock,
+    frames: u64,
+    sequential_planes: Option<usize>,
+) -> Vec<dioptra::display::stats::FrameRecord> {
+    let opts = DriveOptions {
+        frames,
+        sequential_planes,
+    };
+    drive(p, clock, presenter, &opts, |_| {}).unwrap()
+}
+
 fn display(clock: &SimClock) -> SimDisplay<'_> {
     SimDisplay {
         clock,
@@ -107,17 +122,7 @@ fn predicts_the_period_and_hits_every_refresh() {
     let clock = SimClock(Cell::new(0));
     let mut d = display(&clock);
     let mut p = Pacer::new(nominal_off());
-    let frames = drive(
-        &mut p,
-        &clock,
-        &mut d,
-        &DriveOptions {
-            frames: 600,
-            sequential_planes: None,
-        },
-        |_| {},
-    )
-    .unwrap();
+    let frames = run(&mut d, &mut p, &clock, 600, None);
     assert!(
         (p.period_ns() / PERIOD as f64 - 1.0).abs() < 1e-3,
         "period {}",
@@ -159,17 +164,7 @@ fn injected_stalls_are_counted_exactly() {
     .into_iter()
     .collect();
     let mut p = Pacer::new(nominal_off());
-    let frames = drive(
-        &mut p,
-        &clock,
-        &mut d,
-        &DriveOptions {
-            frames: 500,
-            sequential_planes: None,
-        },
-        |_| {},
-    )
-    .unwrap();
+    let frames = run(&mut d, &mut p, &clock, 500, None);
     let missed: BTreeMap<u64, u32> = frames[3..]
         .iter()
         .filter(|f| f.missed > 0)
@@ -192,17 +187,7 @@ fn missed_vblanks_are_detected_and_the_phase_restored() {
     let mut d = display(&clock);
     d.skipped = [50, 51, 300].into_iter().collect();
     let mut p = Pacer::new(nominal_off());
-    let frames = drive(
-        &mut p,
-        &clock,
-        &mut d,
-        &DriveOptions {
-            frames: 400,
-            sequential_planes: Some(3),
-        },
-        |_| {},
-    )
-    .unwrap();
+    let frames = run(&mut d, &mut p, &clock, 400, Some(3));
     let total: u32 = frames[3..].iter().map(|f| f.missed).sum();
     assert_eq!(total, 3, "two skipped vblanks in a row, then one");
     // Sequential: the plane of every frame that was on time is the one the
@@ -245,17 +230,7 @@ fn without_feedback_the_nominal_pacer_counts_periods() {
     }
     let clock = SimClock(Cell::new(0));
     let mut p = Pacer::new(PacerConfig::new(PERIOD));
-    let frames = drive(
-        &mut p,
-        &clock,
-        &mut Ideal(&clock),
-        &DriveOptions {
-            frames: 100,
-            sequential_planes: None,
-        },
-        |_| {},
-    )
-    .unwrap();
+    let frames = run(&mut Ideal(&clock), &mut p, &clock, 100, None);
     assert_eq!(frames.iter().map(|f| f.missed).sum::<u32>(), 0);
     assert!((p.period_ns() - PERIOD as f64).abs() < 2.0);
     let last = frames.last().unwrap();
@@ -340,17 +315,7 @@ fn learns_a_compositors_deadline_and_keeps_every_refresh() {
         reported: 0,
     };
     let mut p = Pacer::new(nominal_off());
-    let frames = drive(
-        &mut p,
-        &clock,
-        &mut c,
-        &DriveOptions {
-            frames: 600,
-            sequential_planes: None,
-        },
-        |_| {},
-    )
-    .unwrap();
+    let frames = run(&mut c, &mut p, &clock, 600, None);
     let (lo, hi) = p.deadline_ns().unwrap();
     let d = (PERIOD * 2 / 5) as f64;
     assert!(lo <= d && d < hi, "bracket {lo}..{hi} around {d}");
