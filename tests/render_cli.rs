@@ -154,8 +154,7 @@ fn fails_cleanly(args: &[&str], out: &Path, parts: &[&str]) {
 fn bad_input_fails_cleanly() {
     let out = temp_dir("bad");
     let o = out.to_str().unwrap();
-    let shared = Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/obj");
-    let broken_obj = shared.join("invalid_index.obj");
+    let broken_obj = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/obj/invalid_index.obj");
     fails_cleanly(
         &["render", "--scene", "/no/such/model.obj", "--out", o],
         &out,
@@ -166,19 +165,19 @@ fn bad_input_fails_cleanly() {
         &out,
         &["builtin:nonesuch"],
     );
-    if broken_obj.exists() {
-        fails_cleanly(
-            &[
-                "render",
-                "--scene",
-                broken_obj.to_str().unwrap(),
-                "--out",
-                o,
-            ],
-            &out,
-            &["invalid_index.obj"],
-        );
-    }
+    // The file must be there: a missing one fails here, it is never skipped.
+    assert!(broken_obj.is_file(), "{} is missing", broken_obj.display());
+    fails_cleanly(
+        &[
+            "render",
+            "--scene",
+            broken_obj.to_str().unwrap(),
+            "--out",
+            o,
+        ],
+        &out,
+        &["invalid_index.obj", "face vertex index out of bounds"],
+    );
     fails_cleanly(
         &["render", "--calibration", "/no/such/cal.toml", "--out", o],
         &out,

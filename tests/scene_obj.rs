@@ -1,4 +1,4 @@
-//! OBJ loading against the real-world files of `../shared/data/obj/`, as its
+//! OBJ loading against the real-world files of `tests/data/obj/`, as its
 //! README says each must behave, and the Cornell box and Utah teapot rendered
 //! on lavapipe with validation on.
 
@@ -6,15 +6,18 @@ use dioptra::calibration::Calibration;
 use dioptra::gpu::context::ContextOptions;
 use dioptra::render::headless::render;
 use dioptra::render::renderer::RenderOptions;
-use dioptra::scene::obj::{load_mesh, load_model, load_scene};
+use dioptra::scene::obj::{load_mesh, load_model, load_scene, ObjError};
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 
 fn data(name: &str) -> PathBuf {
-    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../shared/data/obj/")).join(name)
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/obj/")).join(name)
 }
 
-fn error_of(path: &Path) -> String {
+/// The loader's error for `path`, which must fail: one line naming the file,
+/// and of the loader's own kind (what the tests below match on, never a word
+/// of the message, which the file name could contain).
+fn error_of(path: &Path) -> ObjError {
     let e = load_mesh(path).expect_err("must fail");
     let msg = format!("{e:#}");
     assert!(!msg.contains('\n'), "one line: {msg}");
@@ -22,7 +25,10 @@ fn error_of(path: &Path) -> String {
         msg.contains(&path.display().to_string()),
         "names the file: {msg}"
     );
-    msg
+    match e.downcast::<ObjError>() {
+        Ok(kind) => kind,
+        Err(e) => panic!("not an ObjError: {e:#}"),
+    }
 }
 
 #[test]
@@ -101,16 +107,23 @@ fn empty_name_triangle_loads() {
 
 #[test]
 fn lines_only_is_a_clear_error() {
-    let msg = error_of(&data("lines.obj"));
-    assert!(msg.contains("no triangles"), "{msg}");
+    let e = error_of(&data("lines.obj"));
+    assert!(matches!(e, ObjError::NoTriangles { .. }), "{e:?}");
 }
 
 #[test]
 fn invalid_index_is_a_clear_error() {
-    let msg = error_of(&data("invalid_index.obj"));
+    // `f 4 5 7` with six vertices: tobj's own bounds check catches it.
+    let e = error_of(&data("invalid_index.obj"));
     assert!(
-        msg.to_lowercase().contains("index") || msg.contains("bounds"),
-        "{msg}"
+        matches!(
+            e,
+            ObjError::Parse {
+                error: tobj::LoadError::FaceVertexOutOfBounds,
+                ..
+            }
+        ),
+        "{e:?}"
     );
 }
 
@@ -125,8 +138,17 @@ fn non_finite_coordinates_are_errors() {
     ] {
         let p = dir.join(name);
         std::fs::write(&p, format!("v 0 0 0\nv 1 {bad} 0\nv 0 1 0\nf 1 2 3\n")).unwrap();
-        let msg = error_of(&p);
-        assert!(msg.contains("non-finite"), "{msg}");
+        let e = error_of(&p);
+        assert!(
+            matches!(
+                e,
+                ObjError::NonFinite {
+                    what: "vertex coordinate",
+                    ..
+                }
+            ),
+            "{e:?}"
+        );
     }
     std::fs::remove_dir_all(&dir).ok();
 }

@@ -1,5 +1,5 @@
 //! `dioptra run` under Weston's headless backend, which paces FIFO presents
-//! like a real compositor (Xvfb does not: DESIGN.md section 6). Each test
+//! like a real compositor (Xvfb does not: docs/pacing.md). Each test
 //! starts its own Weston on its own socket.
 
 use std::path::{Path, PathBuf};

@@ -1,7 +1,7 @@
 //! Frame pacing: predict each frame's target refresh, start rendering as late
 //! as the measured render time allows, and detect missed refreshes.
 //!
-//! After Monado's pacer (DESIGN.md section 5): the next present is predicted
+//! After Monado's pacer (docs/pacing.md): the next present is predicted
 //! from the last observed one plus whole refresh periods; a frame that lands
 //! more than 0.5 ms after its target missed, and then rendering is given 4 %
 //! more of the period. The period itself is estimated from observed intervals

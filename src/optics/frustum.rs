@@ -5,7 +5,7 @@
 //! off-axis frustum whose side planes pass through the rectangle's edges. The
 //! depth is reversed with an infinite far plane: z_ndc = near_clip / z, where z
 //! is the distance along the plane's normal, so the stored depth is exactly
-//! D * near_clip for fronto-parallel planes (DESIGN.md section 2).
+//! D * near_clip for fronto-parallel planes (docs/depth-filter.md).
 //!
 //! Conventions: head frame right-handed, x right, y up, the viewer looking down
 //! -z. Vulkan clip space: y_ndc = -1 is the top row of the image. Rectangle

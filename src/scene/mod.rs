@@ -6,6 +6,7 @@ pub mod effects;
 pub mod file;
 pub mod mesh;
 pub mod obj;
+pub mod obj_error;
 pub mod spec;
 pub mod texture;
 

@@ -1,5 +1,6 @@
 //! Wavefront OBJ models through tobj, placed in front of the eyes.
 
+pub use super::obj_error::ObjError;
 use super::texture::{self, Texture};
 use super::{Material, Mesh, Scene, Vertex};
 use anyhow::{bail, Context, Result};
@@ -65,8 +66,10 @@ pub fn load_model(path: &Path) -> Result<Model> {
         single_index: true,
         ..Default::default()
     };
-    let (models, materials) =
-        tobj::load_obj(path, &opts).map_err(|e| anyhow::anyhow!("{shown}: {e}"))?;
+    let (models, materials) = tobj::load_obj(path, &opts).map_err(|error| ObjError::Parse {
+        file: path.to_path_buf(),
+        error,
+    })?;
     let mut warnings = Vec::new();
     let materials = match materials {
         Ok(m) => m,
@@ -83,7 +86,7 @@ pub fn load_model(path: &Path) -> Result<Model> {
     let mut material_maps: Vec<Option<Option<usize>>> = vec![None; materials.len()];
     let mut parts = Vec::new();
     for m in &models {
-        let mut mesh = convert(&shown.to_string(), m)?;
+        let mut mesh = convert(path, m)?;
         if mesh.indices.is_empty() {
             continue;
         }
@@ -109,20 +112,14 @@ pub fn load_model(path: &Path) -> Result<Model> {
         };
         if let Some(kd) = diffuse {
             if !kd.is_finite() {
-                bail!(
-                    "{shown}: model '{}' has a non-finite diffuse colour",
-                    m.name
-                );
+                return Err(non_finite(path, m, "diffuse colour").into());
             }
         }
         let mat = m.mesh.material_id.and_then(|id| materials.get(id));
         let specular = mat.and_then(|m| m.specular).map(Vec3::from);
         let shininess = mat.and_then(|m| m.shininess);
         if !specular.is_none_or(|k| k.is_finite()) || !shininess.is_none_or(f32::is_finite) {
-            bail!(
-                "{shown}: model '{}' has a non-finite specular colour or exponent",
-                m.name
-            );
+            return Err(non_finite(path, m, "specular colour or exponent").into());
         }
         mesh.vertices.shrink_to_fit();
         parts.push(Part {
@@ -137,7 +134,10 @@ pub fn load_model(path: &Path) -> Result<Model> {
         });
     }
     if parts.is_empty() {
-        bail!("{shown}: no triangles to draw (only points or lines, or empty)");
+        return Err(ObjError::NoTriangles {
+            file: path.to_path_buf(),
+        }
+        .into());
     }
     for w in &warnings {
         eprintln!("warning: {w}");
@@ -165,24 +165,31 @@ pub fn load_mesh(path: &Path) -> Result<Mesh> {
     Ok(load_model(path)?.merged())
 }
 
-fn convert(shown: &str, m: &tobj::Model) -> Result<Mesh> {
+fn non_finite(path: &Path, m: &tobj::Model, what: &'static str) -> ObjError {
+    ObjError::NonFinite {
+        file: path.to_path_buf(),
+        model: m.name.clone(),
+        what,
+    }
+}
+
+fn convert(path: &Path, m: &tobj::Model) -> Result<Mesh, ObjError> {
     let mut mesh = Mesh::default();
     let mm = &m.mesh;
     if mm.positions.iter().any(|v| !v.is_finite()) {
-        bail!(
-            "{shown}: model '{}' has a non-finite vertex coordinate",
-            m.name
-        );
+        return Err(non_finite(path, m, "vertex coordinate"));
     }
     if mm.vertex_color.iter().any(|v| !v.is_finite()) {
-        bail!("{shown}: model '{}' has a non-finite vertex colour", m.name);
+        return Err(non_finite(path, m, "vertex colour"));
     }
     let count = mm.positions.len() / 3;
     if let Some(&bad) = mm.indices.iter().find(|&&i| i as usize >= count) {
-        bail!(
-            "{shown}: model '{}' indexes vertex {bad} of {count}",
-            m.name
-        );
+        return Err(ObjError::VertexIndex {
+            file: path.to_path_buf(),
+            model: m.name.clone(),
+            index: bad,
+            count,
+        });
     }
     // tobj turns line (`l`) and point elements into triangles that repeat a
     // vertex: they have nothing to draw.

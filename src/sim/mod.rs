@@ -1,5 +1,5 @@
 //! Retinal-image simulation: what the eye receives from a multi-plane display
-//! (DESIGN.md section 4). Pure CPU code next to the optics core.
+//! (docs/defocus.md). Pure CPU code next to the optics core.
 //!
 //! - [`otf`]: defocus and diffraction transfer functions, the summed OTF of a
 //!   depth-filtered stack and its apparent focal distance;

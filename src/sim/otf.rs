@@ -1,5 +1,5 @@
 //! Optical transfer functions of the eye and the apparent focal distance of a
-//! multi-plane display (DESIGN.md section 4).
+//! multi-plane display (docs/defocus.md).
 //!
 //! - Geometric defocus: a uniform disc of angular diameter beta = A |dD| radians
 //!   (A the pupil diameter in metres, dD in diopters) has the OTF
