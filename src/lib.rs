@@ -4,6 +4,7 @@ pub mod bench;
 pub mod calibration;
 pub mod cli;
 pub mod display;
+pub mod frame_plan;
 pub mod gpu;
 pub mod optics;
 pub mod passes;

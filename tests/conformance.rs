@@ -4,6 +4,7 @@
 use dioptra::calibration::{summary, Calibration, View};
 use dioptra::gpu::context::ContextOptions;
 use dioptra::optics::FilterKind;
+use dioptra::passes::PresentForm;
 use dioptra::render::headless::{render, Rendered};
 use dioptra::render::present_reference;
 use dioptra::render::renderer::{LayerFormat, Placement, RenderOptions};
@@ -19,8 +20,7 @@ fn opts(
         filter,
         placement,
         layer_format,
-        with_copy: false,
-        views_per_pass: None,
+        ..RenderOptions::default()
     }
 }
 
@@ -238,11 +238,18 @@ fn general_calibration() -> Calibration {
 /// boundary; Vulkan allows 2.5 ulp for division).
 #[test]
 fn display_matches_cpu_present_reference() {
-    for cal in [Calibration::builtin(), general_calibration()] {
+    let forms = [PresentForm::Fragment, PresentForm::Compute];
+    for (cal, present) in [Calibration::builtin(), general_calibration()]
+        .into_iter()
+        .flat_map(|c| forms.map(|f| (c.clone(), f)))
+    {
         let r = run(
             &cal,
             &builtin::default_scene(),
-            opts(Some(FilterKind::Tent), Placement::Fused, LayerFormat::F16),
+            RenderOptions {
+                present,
+                ..opts(Some(FilterKind::Tent), Placement::Fused, LayerFormat::F16)
+            },
         );
         let want = present_reference::present(&cal, &r.layers);
         assert_eq!(want.len(), r.display.len());

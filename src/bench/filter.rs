@@ -260,7 +260,7 @@ pub fn run(opts: &BenchOptions) -> Result<BenchReport> {
                 placement: Placement::Separate,
                 layer_format: LayerFormat::F16,
                 with_copy: true,
-                views_per_pass: None,
+                ..RenderOptions::default()
             };
             bar.set_message(format!("{planes} plane(s), {filter}, separate"));
             let sep = time_renderer(&device, &cal, &scene, base, opts, &bar)

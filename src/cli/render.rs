@@ -2,6 +2,7 @@
 
 use crate::gpu::context::ContextOptions;
 use crate::optics::FilterKind;
+use crate::passes::PresentForm;
 use crate::render::renderer::{LayerFormat, Placement, RenderOptions};
 use clap::Args;
 use std::path::PathBuf;
@@ -27,6 +28,9 @@ pub struct RenderArgs {
     /// Views per multiview pass (default: the device's maxMultiviewViewCount).
     #[arg(long)]
     pub views_per_pass: Option<usize>,
+    /// The present pass's form: fragment (default) or compute (same codes).
+    #[arg(long, value_enum, default_value = "fragment")]
+    pub present: PresentForm,
     /// Pick the Vulkan device whose name contains this.
     #[arg(long)]
     pub device: Option<String>,
@@ -59,6 +63,8 @@ pub fn run(a: &RenderArgs) -> anyhow::Result<()> {
         layer_format: a.layer_format,
         with_copy: false,
         views_per_pass: a.views_per_pass,
+        present: a.present,
+        frames_in_flight: 1,
     };
     let r = crate::render::headless::render_to_dir(
         &a.out,

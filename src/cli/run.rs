@@ -65,6 +65,13 @@ pub struct RunArgs {
     pub resize_storm: u32,
     #[arg(long)]
     pub device: Option<String>,
+    /// Frames the CPU may record ahead of the GPU (each with its own command
+    /// buffer, object buffer and fence).
+    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=8))]
+    pub frames_in_flight: u32,
+    /// The present pass's form: fragment (default) or compute (same codes).
+    #[arg(long, value_enum, default_value = "fragment")]
+    pub present: crate::passes::PresentForm,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -150,6 +157,8 @@ pub fn run(a: &RunArgs) -> Result<()> {
             layer_format: LayerFormat::F16,
             with_copy: false,
             views_per_pass: None,
+            present: a.present,
+            frames_in_flight: a.frames_in_flight as usize,
         };
         let renderer = Renderer::new(&ctx.device, &cal, &scene, options)?;
         let size = events.size.map(|s| [s.width, s.height]).unwrap_or([1, 1]);

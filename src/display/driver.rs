@@ -9,8 +9,15 @@ use anyhow::Result;
 
 /// Something that renders a frame and shows it.
 pub trait Presenter {
-    /// Renders the frame (for `plane` in sequential mode); returns GPU ms.
+    /// Renders the frame (for `plane` in sequential mode); returns GPU ms
+    /// (of the latest frame whose GPU work is known to have finished).
     fn render(&mut self, plan: &FramePlan, plane: Option<usize>) -> Result<f64>;
+    /// How long the GPU is expected to go on with the frame after `render`
+    /// returned (frames in flight): the frame is ready, for the pacer, that
+    /// much after its submission.
+    fn gpu_pending_ns(&self) -> u64 {
+        0
+    }
     /// Submits it for presentation. Returns what became known by then of
     /// earlier frames (or this one), in presentation order: the compositor's
     /// feedback, or, without it, a FIFO queue on Wayland learns of frame n
@@ -40,6 +47,9 @@ pub struct DriveOptions {
 struct Pending {
     plan: FramePlan,
     wake: u64,
+    /// When `render` returned (the CPU's part done).
+    submitted: u64,
+    /// When the frame is expected to be ready (its GPU work done too).
     submit: u64,
     commit: u64,
     gpu_ms: f64,
@@ -78,13 +88,16 @@ impl FrameLoop {
         let wake = clock.now_ns();
         let plane = sequential_planes.map(|n| plane_for_refresh(plan.target_refresh, n));
         let gpu_ms = presenter.render(&plan, plane)?;
-        let submit = clock.now_ns();
+        let submitted = clock.now_ns();
+        // Handed over when its GPU work is done, not when it was submitted.
+        let submit = submitted + presenter.gpu_pending_ns();
         let shown = presenter.present(&plan)?;
         let commit = clock.now_ns();
         self.handed_over = Some((plan, plane));
         self.pending.push(Pending {
             plan,
             wake,
+            submitted,
             submit,
             commit,
             gpu_ms,
@@ -114,7 +127,7 @@ impl FrameLoop {
                     late_refreshes: outcome.late_refreshes,
                     target_refresh: p.plan.target_refresh,
                     shown_refresh: outcome.shown_refresh,
-                    cpu_ms: (p.submit - p.wake) as f64 / 1e6,
+                    cpu_ms: (p.submitted - p.wake) as f64 / 1e6,
                     gpu_ms: p.gpu_ms,
                     plane: p.plane,
                     observed,

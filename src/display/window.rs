@@ -9,9 +9,9 @@ use super::presentation_time::{FrameFeedback, PresentationFeedback};
 use crate::gpu::surface::Surface;
 use crate::gpu::swapchain::{Acquired, Swapchain};
 use crate::gpu::Device;
-use crate::render::renderer::Renderer;
+use crate::passes::SwapTarget;
+use crate::render::renderer::{FrameStart, FrameWork, Onscreen, Renderer};
 use anyhow::{Context, Result};
-use ash::vk;
 use std::collections::BTreeMap;
 use std::sync::Arc;
 use winit::application::ApplicationHandler;
@@ -118,10 +118,19 @@ pub struct WindowPresenter<'a> {
     // Owners: swapchain before surface (field order is drop order).
     swapchain: Option<Swapchain>,
     surface: Surface,
-    pool: vk::CommandPool,
-    cmd: vk::CommandBuffer,
-    fence: vk::Fence,
-    acquired: Option<(u32, vk::Semaphore)>,
+    /// The image acquired for the frame being rendered, to present next.
+    acquired: Option<u32>,
+    /// The next frame, begun and its image acquired at the end of the last
+    /// present (where FIFO's wait for a free image belongs, outside the
+    /// render time the pacer budgets).
+    prepared: Option<FrameStart>,
+    /// GPU ms of the latest frame known to have finished.
+    last_gpu_ms: f64,
+    /// When the GPU is expected to be done with every frame submitted so
+    /// far (one queue: a frame's work starts after the one before it).
+    gpu_busy_until_ns: u64,
+    /// How long after the last `render` returned its frame is expected ready.
+    pending_ns: u64,
     last_presented: Option<u64>,
     pub size: [u32; 2],
     pub recreated: u32,
@@ -150,31 +159,15 @@ impl<'a> WindowPresenter<'a> {
         feedback: Option<PresentationFeedback>,
     ) -> Result<Self> {
         let device = renderer.device().clone();
-        let pool_info = vk::CommandPoolCreateInfo::default()
-            .queue_family_index(device.queue_family_index)
-            .flags(vk::CommandPoolCreateFlags::RESET_COMMAND_BUFFER);
-        let pool = unsafe { device.raw.create_command_pool(&pool_info, None) }
-            .context("vkCreateCommandPool")?;
-        let alloc = vk::CommandBufferAllocateInfo::default()
-            .command_pool(pool)
-            .level(vk::CommandBufferLevel::PRIMARY)
-            .command_buffer_count(1);
-        let cmd = unsafe { device.raw.allocate_command_buffers(&alloc) }
-            .context("vkAllocateCommandBuffers")?[0];
-        let fence = unsafe {
-            device
-                .raw
-                .create_fence(&vk::FenceCreateInfo::default(), None)
-        }
-        .context("vkCreateFence")?;
         let mut p = WindowPresenter {
             renderer,
             swapchain: None,
             surface,
-            pool,
-            cmd,
-            fence,
             acquired: None,
+            prepared: None,
+            last_gpu_ms: 0.0,
+            gpu_busy_until_ns: 0,
+            pending_ns: 0,
             last_presented: None,
             size,
             recreated: 0,
@@ -192,7 +185,15 @@ impl<'a> WindowPresenter<'a> {
 
     /// A new swapchain for the current size (after resize or out-of-date).
     pub fn recreate(&mut self) -> Result<()> {
-        unsafe { self.device.raw.device_wait_idle() }.context("vkDeviceWaitIdle")?;
+        // A prepared frame holds an image of the old swapchain, and its
+        // slot's semaphore is signalled: submit it empty to consume that.
+        if let Some(frame) = self.prepared.take() {
+            let acquired = self.acquired.is_some();
+            self.renderer.submit_empty(&frame, acquired)?;
+        }
+        // Frames in flight still use the old swapchain's images.
+        self.renderer.wait_idle()?;
+        self.device.wait_idle()?;
         self.acquired = None;
         let new = Swapchain::new(
             &self.device,
@@ -259,13 +260,13 @@ impl<'a> WindowPresenter<'a> {
         if self.feedback.is_none() {
             return Ok(None);
         }
-        if self.acquired.is_none() {
-            self.acquire()?;
-        }
         self.renderer.frame_for(None, Some(0.0))?;
         let mut shown = Vec::new();
         for i in 0..n {
-            self.blit()?;
+            // The same display image again: only the blit.
+            self.prepare()?;
+            let frame = self.prepared.take().context("no frame prepared")?;
+            self.submit(&frame, None)?;
             let plan = FramePlan {
                 index: MEASURE_BASE + i,
                 wake_ns: 0,
@@ -273,7 +274,7 @@ impl<'a> WindowPresenter<'a> {
                 target_refresh: 0,
                 deadline_ns: 0,
             };
-            let (index, _) = self.acquired.take().context("no image acquired")?;
+            let index = self.acquired.take().context("no image acquired")?;
             if let Some(fb) = self.feedback.as_mut() {
                 fb.request(plan.index);
             }
@@ -286,7 +287,6 @@ impl<'a> WindowPresenter<'a> {
             if !ok {
                 self.recreate()?;
             }
-            self.acquire()?;
         }
         // The last few are shown within a few periods.
         let until = self.clock.now_ns() + 1_000_000_000;
@@ -306,72 +306,44 @@ impl<'a> WindowPresenter<'a> {
         Ok(super::pacer::period_from_intervals(&intervals))
     }
 
-    /// Copies the display image into the acquired swapchain image and waits.
-    fn blit(&mut self) -> Result<()> {
-        let (index, wait) = self.acquired.context("no image acquired")?;
+    /// Records and submits frame `frame` (its passes unless `work` is None)
+    /// with the copy into the acquired image, in one submission; no wait.
+    fn submit(&mut self, frame: &FrameStart, work: Option<FrameWork>) -> Result<()> {
+        let index = self.acquired.context("no image acquired")?;
         let sc = self.swapchain.as_ref().context("no swapchain")?;
-        let (image, extent, signal) = (
-            sc.images[index as usize],
-            sc.extent,
-            sc.rendered_semaphore(index),
-        );
-        let d = &self.device.raw;
-        unsafe {
-            d.reset_command_buffer(self.cmd, vk::CommandBufferResetFlags::empty())
-                .context("vkResetCommandBuffer")?;
-            d.begin_command_buffer(
-                self.cmd,
-                &vk::CommandBufferBeginInfo::default()
-                    .flags(vk::CommandBufferUsageFlags::ONE_TIME_SUBMIT),
-            )
-            .context("vkBeginCommandBuffer")?;
+        let onscreen = Onscreen {
+            target: SwapTarget {
+                image: sc.images[index as usize],
+                extent: sc.extent,
+            },
+            rendered: sc.rendered_semaphore(index),
+        };
+        self.renderer.submit(frame, work, Some(onscreen))
+    }
+
+    /// Begins the next frame, waiting for the frame N back (the only CPU
+    /// wait), and acquires its image.
+    fn prepare(&mut self) -> Result<()> {
+        if self.prepared.is_some() {
+            return Ok(());
         }
-        self.renderer.record_blit(self.cmd, image, extent);
-        unsafe {
-            d.end_command_buffer(self.cmd)
-                .context("vkEndCommandBuffer")?;
-            let waits = [vk::SemaphoreSubmitInfo::default()
-                .semaphore(wait)
-                .stage_mask(vk::PipelineStageFlags2::ALL_TRANSFER)];
-            let signals = [vk::SemaphoreSubmitInfo::default()
-                .semaphore(signal)
-                .stage_mask(vk::PipelineStageFlags2::ALL_TRANSFER)];
-            let cmds = [vk::CommandBufferSubmitInfo::default().command_buffer(self.cmd)];
-            let submit = vk::SubmitInfo2::default()
-                .wait_semaphore_infos(&waits)
-                .command_buffer_infos(&cmds)
-                .signal_semaphore_infos(&signals);
-            {
-                let queue = self.device.queue();
-                d.queue_submit2(*queue, &[submit], self.fence)
-                    .context("vkQueueSubmit2")?;
-            }
-            d.wait_for_fences(&[self.fence], true, u64::MAX)
-                .context("vkWaitForFences")?;
-            d.reset_fences(&[self.fence]).context("vkResetFences")?;
+        let frame = self.renderer.begin()?;
+        if let Some(t) = frame.finished {
+            self.last_gpu_ms = t.gpu_ms;
         }
+        self.acquire(&frame)?;
+        self.prepared = Some(frame);
         Ok(())
     }
 
-    fn acquire(&mut self) -> Result<()> {
+    /// Acquires the next image for `frame`, signalling its slot's semaphore.
+    fn acquire(&mut self, frame: &FrameStart) -> Result<()> {
         for _ in 0..8 {
             let sc = self.swapchain.as_mut().context("no swapchain")?;
-            match sc.acquire()? {
-                Acquired::Image {
-                    index,
-                    wait,
-                    suboptimal: false,
-                } => {
-                    self.acquired = Some((index, wait));
-                    return Ok(());
-                }
-                Acquired::Image {
-                    index,
-                    wait,
-                    suboptimal: true,
-                } => {
-                    // Usable now; recreate after presenting it.
-                    self.acquired = Some((index, wait));
+            match sc.acquire(frame.acquire)? {
+                // Suboptimal: usable now; recreated after presenting it.
+                Acquired::Image { index, .. } => {
+                    self.acquired = Some(index);
                     return Ok(());
                 }
                 Acquired::OutOfDate => self.recreate()?,
@@ -383,12 +355,19 @@ impl<'a> WindowPresenter<'a> {
 
 impl Presenter for WindowPresenter<'_> {
     fn render(&mut self, plan: &FramePlan, plane: Option<usize>) -> Result<f64> {
-        if self.acquired.is_none() {
-            self.acquire()?;
-        }
+        self.prepare()?;
+        let frame = self.prepared.take().context("no frame prepared")?;
         // Animate for the moment the frame is meant to be seen.
         let t = plan.target_ns.saturating_sub(self.start_ns) as f64 / 1e9;
-        let times = self.renderer.frame_for(plane, Some(t))?;
+        let work = FrameWork {
+            only_plane: plane,
+            time_s: Some(t),
+        };
+        // The copy into the swapchain image is part of the frame's own
+        // submission: only vkQueuePresentKHR is left for `present`.
+        self.submit(&frame, Some(work))?;
+        let now = self.clock.now_ns();
+        self.gpu_busy_until_ns = now.max(self.gpu_busy_until_ns) + (self.last_gpu_ms * 1e6) as u64;
         if let Some(ms) = self.stalls.get(&plan.index) {
             std::thread::sleep(std::time::Duration::from_secs_f64(ms / 1e3));
         }
@@ -396,14 +375,18 @@ impl Presenter for WindowPresenter<'_> {
             let until = plan.deadline_ns as f64 + (n as f64 - 0.5) * self.period_ns;
             self.clock.sleep_until_ns(until as u64);
         }
-        // The copy into the swapchain image is part of the frame's budget:
-        // only vkQueuePresentKHR is left for `present`.
-        self.blit()?;
-        Ok(times.gpu_ms)
+        self.pending_ns = self.gpu_busy_until_ns.saturating_sub(self.clock.now_ns());
+        Ok(self.last_gpu_ms)
+    }
+
+    fn gpu_pending_ns(&self) -> u64 {
+        // The frame just submitted runs on after `render` returns, behind
+        // the frames before it, each about as long as the last that finished.
+        self.pending_ns
     }
 
     fn present(&mut self, plan: &FramePlan) -> Result<Vec<Shown>> {
-        let (index, _) = self.acquired.take().context("no image acquired")?;
+        let index = self.acquired.take().context("no image acquired")?;
         if let Some(fb) = self.feedback.as_mut() {
             fb.request(plan.index);
         }
@@ -436,17 +419,16 @@ impl Presenter for WindowPresenter<'_> {
         if !ok {
             self.recreate()?;
         }
-        self.acquire()?;
+        if self.visible() {
+            self.prepare()?;
+        }
         Ok(shown)
     }
 }
 
 impl Drop for WindowPresenter<'_> {
     fn drop(&mut self) {
-        unsafe {
-            let _ = self.device.raw.device_wait_idle();
-            self.device.raw.destroy_fence(self.fence, None);
-            self.device.raw.destroy_command_pool(self.pool, None);
-        }
+        // Frames in flight use the swapchain's images and semaphores.
+        let _ = self.renderer.wait_idle();
     }
 }

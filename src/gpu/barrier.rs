@@ -75,6 +75,19 @@ impl Access {
     }
 }
 
+impl Access {
+    /// Whether the access writes the image (so it must wait for every earlier use).
+    pub fn writes(self) -> bool {
+        matches!(
+            self,
+            Access::ColorAttachmentWrite
+                | Access::DepthAttachmentWrite
+                | Access::ComputeShaderWrite
+                | Access::TransferWrite
+        )
+    }
+}
+
 /// Records one image barrier from `prev` to `next` usage over `range`.
 pub fn image_barrier(
     device: &Device,
@@ -84,20 +97,33 @@ pub fn image_barrier(
     prev: Access,
     next: Access,
 ) {
-    let (src_stage, src_access, old_layout) = prev.stage_access_layout();
-    let (dst_stage, dst_access, new_layout) = next.stage_access_layout();
-    let barrier = vk::ImageMemoryBarrier2::default()
-        .src_stage_mask(src_stage)
-        .src_access_mask(src_access)
-        .dst_stage_mask(dst_stage)
-        .dst_access_mask(dst_access)
-        .old_layout(old_layout)
-        .new_layout(new_layout)
-        .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-        .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
-        .image(image)
-        .subresource_range(range);
-    let barriers = [barrier];
+    image_barriers(device, cmd, &[(image, range, prev, next)]);
+}
+
+/// Records one dependency with an image barrier per (image, range, prev, next).
+pub fn image_barriers(
+    device: &Device,
+    cmd: vk::CommandBuffer,
+    images: &[(vk::Image, vk::ImageSubresourceRange, Access, Access)],
+) {
+    let barriers: Vec<vk::ImageMemoryBarrier2> = images
+        .iter()
+        .map(|&(image, range, prev, next)| {
+            let (src_stage, src_access, old_layout) = prev.stage_access_layout();
+            let (dst_stage, dst_access, new_layout) = next.stage_access_layout();
+            vk::ImageMemoryBarrier2::default()
+                .src_stage_mask(src_stage)
+                .src_access_mask(src_access)
+                .dst_stage_mask(dst_stage)
+                .dst_access_mask(dst_access)
+                .old_layout(old_layout)
+                .new_layout(new_layout)
+                .src_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                .dst_queue_family_index(vk::QUEUE_FAMILY_IGNORED)
+                .image(image)
+                .subresource_range(range)
+        })
+        .collect();
     let dep = vk::DependencyInfo::default().image_memory_barriers(&barriers);
     unsafe { device.raw.cmd_pipeline_barrier2(cmd, &dep) };
 }

@@ -148,14 +148,15 @@ impl Image {
         unsafe { self.device.raw.create_image_view(&info, None) }.context("vkCreateImageView")
     }
 
-    /// A 2D-array view of layers `first..first + count`, owned by the returned value.
-    pub fn range_view(&self, first: u32, count: u32) -> Result<ImageView> {
+    /// A 2D-array view of layers `first..first + count`, owned by the returned
+    /// value, which keeps the image alive as long as it lives.
+    pub fn range_view(self: &Arc<Self>, first: u32, count: u32) -> Result<ImageView> {
         let raw = self.create_view(vk::ImageViewType::TYPE_2D_ARRAY, first, count)?;
         self.device
             .set_name(raw, &format!("layers {first}..{}", first + count));
         Ok(ImageView {
             raw,
-            device: self.device.clone(),
+            image: self.clone(),
         })
     }
 
@@ -179,8 +180,9 @@ impl Image {
         self.layers_range(0, self.desc.layers)
     }
 
-    /// Records a barrier over all layers from `prev` to `next` usage.
-    pub fn barrier(&self, cmd: vk::CommandBuffer, prev: Access, next: Access) {
+    /// Records a barrier over all layers from `prev` to `next` usage (for the
+    /// one-shot uploads here; frames go through `gpu::recorder`).
+    fn barrier(&self, cmd: vk::CommandBuffer, prev: Access, next: Access) {
         image_barrier(&self.device, cmd, self.raw, self.full_range(), prev, next);
     }
 
@@ -347,14 +349,15 @@ pub fn f16_to_f32(h: u16) -> f32 {
     }
 }
 
-/// An extra view of an image, destroyed with this value (drop it before the image).
+/// An extra view of an image, destroyed with this value; it holds the image,
+/// so the image cannot go first.
 pub struct ImageView {
     pub raw: vk::ImageView,
-    device: Arc<Device>,
+    image: Arc<Image>,
 }
 
 impl Drop for ImageView {
     fn drop(&mut self) {
-        unsafe { self.device.raw.destroy_image_view(self.raw, None) };
+        unsafe { self.image.device.raw.destroy_image_view(self.raw, None) };
     }
 }

@@ -14,20 +14,13 @@ pub struct Swapchain {
     pub format: vk::Format,
     pub extent: vk::Extent2D,
     pub present_mode: vk::PresentModeKHR,
-    /// Signalled by acquire; one per image slot, rotated.
-    acquire: Vec<vk::Semaphore>,
-    /// Signalled by the copy into image i, waited on by its present.
+    /// Signalled by the frame that copies into image i, waited on by its present.
     rendered: Vec<vk::Semaphore>,
-    next_acquire: usize,
     device: Arc<Device>,
 }
 
 pub enum Acquired {
-    Image {
-        index: u32,
-        wait: vk::Semaphore,
-        suboptimal: bool,
-    },
+    Image { index: u32, suboptimal: bool },
     OutOfDate,
 }
 
@@ -131,10 +124,8 @@ impl Swapchain {
                 .raw
                 .create_semaphore(&vk::SemaphoreCreateInfo::default(), None)
         };
-        let mut acquire = Vec::new();
         let mut rendered = Vec::new();
         for _ in 0..images.len() {
-            acquire.push(semaphore().context("vkCreateSemaphore")?);
             rendered.push(semaphore().context("vkCreateSemaphore")?);
         }
         Ok(Swapchain {
@@ -144,27 +135,19 @@ impl Swapchain {
             format: format.format,
             extent,
             present_mode: vk::PresentModeKHR::FIFO,
-            acquire,
             rendered,
-            next_acquire: 0,
             device: device.clone(),
         })
     }
 
-    pub fn acquire(&mut self) -> Result<Acquired> {
-        let wait = self.acquire[self.next_acquire];
+    /// Acquires the next image, signalling `signal` (the frame slot's own
+    /// semaphore, free again once that slot's fence has signalled).
+    pub fn acquire(&mut self, signal: vk::Semaphore) -> Result<Acquired> {
         match unsafe {
             self.loader
-                .acquire_next_image(self.raw, u64::MAX, wait, vk::Fence::null())
+                .acquire_next_image(self.raw, u64::MAX, signal, vk::Fence::null())
         } {
-            Ok((index, suboptimal)) => {
-                self.next_acquire = (self.next_acquire + 1) % self.acquire.len();
-                Ok(Acquired::Image {
-                    index,
-                    wait,
-                    suboptimal,
-                })
-            }
+            Ok((index, suboptimal)) => Ok(Acquired::Image { index, suboptimal }),
             Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => Ok(Acquired::OutOfDate),
             Err(e) => Err(e).context("vkAcquireNextImageKHR"),
         }
@@ -197,7 +180,7 @@ impl Drop for Swapchain {
     fn drop(&mut self) {
         unsafe {
             let _ = self.device.raw.device_wait_idle();
-            for s in self.acquire.iter().chain(&self.rendered) {
+            for s in &self.rendered {
                 self.device.raw.destroy_semaphore(*s, None);
             }
             self.loader.destroy_swapchain(self.raw, None);

@@ -1,13 +1,16 @@
 //! The bandwidth bound the filter pass is measured against: a plain copy of
 //! the same bytes it touches (each layer's rectangle of colour and depth).
 
+use crate::frame_plan::ViewLayout;
+use crate::gpu::recorder::{ImageUse, Step};
 use crate::gpu::{Access, Device, Image, ImageDesc};
-use crate::render::layout::ViewLayout;
 use anyhow::Result;
 use ash::vk;
 use std::sync::Arc;
 
 pub struct CopyPass {
+    colour: Arc<Image>,
+    depth: Arc<Image>,
     colour_dst: Image,
     depth_dst: Image,
     regions: Vec<(u32, [u32; 2])>,
@@ -18,8 +21,8 @@ impl CopyPass {
     pub fn new(
         device: &Arc<Device>,
         layout: &ViewLayout,
-        colour: &Image,
-        depth: &Image,
+        colour: &Arc<Image>,
+        depth: &Arc<Image>,
     ) -> Result<Self> {
         let dst = |name: &str, src: &Image| {
             Image::new(
@@ -34,11 +37,6 @@ impl CopyPass {
         };
         let colour_dst = dst("copy colour target", colour)?;
         let depth_dst = dst("copy depth target", depth)?;
-        device.submit_and_wait(|cmd| {
-            colour_dst.barrier(cmd, Access::Undefined, Access::TransferWrite);
-            depth_dst.barrier(cmd, Access::Undefined, Access::TransferWrite);
-            Ok(())
-        })?;
         let regions = layout
             .views
             .iter()
@@ -46,6 +44,8 @@ impl CopyPass {
             .map(|(i, v)| (i as u32, v.layer_size))
             .collect();
         Ok(CopyPass {
+            colour: colour.clone(),
+            depth: depth.clone(),
             colour_dst,
             depth_dst,
             regions,
@@ -53,11 +53,28 @@ impl CopyPass {
         })
     }
 
-    /// Copies colour and depth; both sources must be in TransferRead.
-    pub fn record(&self, cmd: vk::CommandBuffer, colour: &Image, depth: &Image) {
-        for (src, dst) in [(colour, &self.colour_dst), (depth, &self.depth_dst)] {
-            // Orders this copy after the previous frame's into the same target.
-            dst.barrier(cmd, Access::TransferWrite, Access::TransferWrite);
+    /// One step: colour and depth copied into the pass's own targets.
+    pub fn steps(&self) -> Vec<Step<'_>> {
+        vec![Step::new(
+            Some("copy"),
+            vec![
+                ImageUse::new(&self.colour, Access::TransferRead),
+                ImageUse::new(&self.depth, Access::TransferRead),
+                ImageUse::new(&self.colour_dst, Access::TransferWrite),
+                ImageUse::new(&self.depth_dst, Access::TransferWrite),
+            ],
+            |cmd| {
+                self.record(cmd);
+                Ok(())
+            },
+        )]
+    }
+
+    fn record(&self, cmd: vk::CommandBuffer) {
+        for (src, dst) in [
+            (&*self.colour, &self.colour_dst),
+            (&*self.depth, &self.depth_dst),
+        ] {
             let aspect = if src.aspect.contains(vk::ImageAspectFlags::DEPTH) {
                 vk::ImageAspectFlags::DEPTH
             } else {

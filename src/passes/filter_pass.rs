@@ -3,10 +3,11 @@
 
 use super::filter_params::DepthFilterGpu;
 use super::{bytes_of, groups};
+use crate::frame_plan::ViewLayout;
 use crate::gpu::descriptor::{self, DescriptorPool, DescriptorSetLayout};
-use crate::gpu::{Buffer, Device, Image, Pipeline, PipelineLayout, Sampler, ShaderModule};
+use crate::gpu::recorder::{ImageUse, Step};
+use crate::gpu::{Access, Buffer, Device, Image, Pipeline, PipelineLayout, Sampler, ShaderModule};
 use crate::optics::StoredDepthFilter;
-use crate::render::layout::ViewLayout;
 use anyhow::Result;
 use ash::vk;
 use std::sync::Arc;
@@ -28,6 +29,9 @@ pub struct FilterPass {
     _params: Buffer,
     _sampler: Sampler,
     layers: Vec<Push>,
+    /// Weighted in place (read and written), and read: the descriptors' images.
+    colour: Arc<Image>,
+    depth: Arc<Image>,
     device: Arc<Device>,
 }
 
@@ -43,12 +47,11 @@ pub fn format_qualifier(format: vk::Format) -> Result<&'static str> {
 }
 
 impl FilterPass {
-    /// Expects `colour` in ComputeShaderWrite and `depth` in ComputeShaderRead when recorded.
     pub fn new(
         device: &Arc<Device>,
         layout: &ViewLayout,
-        colour: &Image,
-        depth: &Image,
+        colour: &Arc<Image>,
+        depth: &Arc<Image>,
         filter: Option<&StoredDepthFilter>,
     ) -> Result<Self> {
         let params = DepthFilterGpu::new(filter, layout.planes)?;
@@ -143,11 +146,28 @@ impl FilterPass {
             _params: params_buf,
             _sampler: sampler,
             layers,
+            colour: colour.clone(),
+            depth: depth.clone(),
             device: device.clone(),
         })
     }
 
-    pub fn record(&self, cmd: vk::CommandBuffer) {
+    /// One step: colour weighted in place by the weight at the stored depth.
+    pub fn steps(&self) -> Vec<Step<'_>> {
+        vec![Step::new(
+            Some("filter"),
+            vec![
+                ImageUse::new(&self.colour, Access::ComputeShaderWrite),
+                ImageUse::new(&self.depth, Access::ComputeShaderRead),
+            ],
+            |cmd| {
+                self.record(cmd);
+                Ok(())
+            },
+        )]
+    }
+
+    fn record(&self, cmd: vk::CommandBuffer) {
         let d = &self.device.raw;
         unsafe {
             d.cmd_bind_pipeline(cmd, vk::PipelineBindPoint::COMPUTE, self.pipeline.raw);

@@ -1,17 +1,23 @@
 //! The GPU passes of a frame. Each owns its shaders, pipelines, descriptor
-//! sets and buffers; the renderer owns the images they share and the barriers
-//! between them.
+//! sets and buffers, holds the images it uses (shared, `Arc<Image>`), and
+//! describes its work as recorder steps that declare how each image is used;
+//! `gpu::recorder` records the barriers between them.
 
+pub mod blit_pass;
 pub mod copy_pass;
 pub mod filter_params;
 pub mod filter_pass;
 pub mod present_pass;
+pub mod scene_background;
+pub mod scene_geometry;
+pub mod scene_objects;
 pub mod scene_pass;
 pub mod scene_textures;
 
+pub use blit_pass::{BlitPass, SwapTarget};
 pub use copy_pass::CopyPass;
 pub use filter_pass::FilterPass;
-pub use present_pass::PresentPass;
+pub use present_pass::{PresentForm, PresentPass};
 pub use scene_pass::ScenePass;
 
 /// Workgroup side of the compute passes (shaders use local_size 8 x 8).

@@ -1,17 +1,17 @@
 //! Present pass: maps each layer onto its tile of the monitor image
 //! (alignment homography, flips and quarter turns, bilinear resampling),
 //! equalises the planes' gains, and encodes through the inverse transfer
-//! function with ordered dither. One scissored triangle per tile (or, with
-//! DIOPTRA_PRESENT=compute, one dispatch); pixels outside every tile are
-//! never written (the renderer clears them once).
+//! function with ordered dither. One scissored triangle per tile (or, in the
+//! compute form, one dispatch); pixels outside every tile are never written
+//! (the renderer clears them once).
 
 use super::filter_pass::format_qualifier;
 use super::{bytes_of, groups};
 use crate::calibration::Calibration;
+use crate::frame_plan::{tile_params, transfer_lut, TileParams, ViewLayout, TILE_PARAMS_SIZE};
 use crate::gpu::descriptor::{self, DescriptorPool, DescriptorSetLayout};
-use crate::gpu::{Buffer, Device, Image, Pipeline, PipelineLayout, Sampler, ShaderModule};
-use crate::render::layout::ViewLayout;
-use crate::render::present_reference::{tile_params, transfer_lut, TileParams, TILE_PARAMS_SIZE};
+use crate::gpu::recorder::{ImageUse, Step};
+use crate::gpu::{Access, Buffer, Device, Image, Pipeline, PipelineLayout, Sampler, ShaderModule};
 use anyhow::Result;
 use ash::vk;
 use std::sync::Arc;
@@ -32,12 +32,24 @@ pub fn transfer_index(lut: &[f32], codes: usize) -> Vec<u32> {
     out
 }
 
+/// How the present pass runs: the same per-pixel code either way
+/// (`shaders/present_common.glsl`), identical codes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum)]
+pub enum PresentForm {
+    /// One scissored triangle per tile: on lavapipe about a third faster
+    /// than the compute form for the same pixels (BENCHMARKS.md).
+    #[default]
+    Fragment,
+    /// One compute dispatch per tile.
+    Compute,
+}
+
 pub struct PresentPass {
     pipeline: Pipeline,
-    /// Fragment form: one scissored triangle per tile instead of a dispatch.
-    fragment: bool,
-    display_view: vk::ImageView,
-    display_extent: vk::Extent2D,
+    form: PresentForm,
+    /// Sampled, and written: the descriptors' images.
+    layers: Arc<Image>,
+    display: Arc<Image>,
     layout: PipelineLayout,
     _set_layout: DescriptorSetLayout,
     _pool: DescriptorPool,
@@ -50,18 +62,15 @@ pub struct PresentPass {
 }
 
 impl PresentPass {
-    /// Expects `layers` in ComputeShaderRead and `display` in ComputeShaderWrite when recorded.
     pub fn new(
         device: &Arc<Device>,
         cal: &Calibration,
         layout: &ViewLayout,
-        layers: &Image,
-        display: &Image,
+        layers: &Arc<Image>,
+        display: &Arc<Image>,
+        form: PresentForm,
     ) -> Result<Self> {
-        // Fragment form by default: on lavapipe it is about a third faster than
-        // the compute form for the same pixels (BENCHMARKS.md);
-        // DIOPTRA_PRESENT=compute selects the compute form.
-        let fragment = std::env::var("DIOPTRA_PRESENT").as_deref() != Ok("compute");
+        let fragment = form == PresentForm::Fragment;
         let cs = vk::ShaderStageFlags::COMPUTE | vk::ShaderStageFlags::FRAGMENT;
         let lut = transfer_lut(cal);
         let lut_buf = Buffer::with_data(
@@ -175,9 +184,9 @@ impl PresentPass {
         debug_assert_eq!(tiles.len(), layout.layers());
         Ok(PresentPass {
             pipeline,
-            fragment,
-            display_view: display.layer_views[0],
-            display_extent: display.extent(),
+            form,
+            layers: layers.clone(),
+            display: display.clone(),
             layout: pipeline_layout,
             _set_layout: set_layout,
             _pool: pool,
@@ -190,29 +199,51 @@ impl PresentPass {
         })
     }
 
-    /// Records one dispatch per tile; with `only_plane`, the other planes'
-    /// tiles are written black (gain 0) for a time-multiplexed display.
-    pub fn record(&self, cmd: vk::CommandBuffer, only_plane: Option<usize>) {
+    /// One step: the layers read, the display's tiles written; with
+    /// `only_plane`, the other planes' tiles are written black (gain 0) for a
+    /// time-multiplexed display.
+    pub fn steps(&self, only_plane: Option<usize>) -> Vec<Step<'_>> {
+        let display = match self.form {
+            PresentForm::Fragment => Access::ColorAttachmentWrite,
+            PresentForm::Compute => Access::ComputeShaderWrite,
+        };
+        vec![Step::new(
+            Some("present"),
+            vec![
+                // The sampler reads GENERAL in either form.
+                ImageUse::new(&self.layers, Access::ShaderRead),
+                ImageUse::new(&self.display, display),
+            ],
+            move |cmd| {
+                self.record(cmd, only_plane);
+                Ok(())
+            },
+        )]
+    }
+
+    fn record(&self, cmd: vk::CommandBuffer, only_plane: Option<usize>) {
         let d = &self.device.raw;
         let planes = self.tiles.len() / 2;
         let stages = vk::ShaderStageFlags::COMPUTE | vk::ShaderStageFlags::FRAGMENT;
         let bind = self.pipeline.bind_point;
+        let fragment = self.form == PresentForm::Fragment;
+        let extent = self.display.extent();
         unsafe {
-            if self.fragment {
+            if fragment {
                 let colour = [vk::RenderingAttachmentInfo::default()
-                    .image_view(self.display_view)
+                    .image_view(self.display.layer_views[0])
                     .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
                     .load_op(vk::AttachmentLoadOp::LOAD)
                     .store_op(vk::AttachmentStoreOp::STORE)];
                 let info = vk::RenderingInfo::default()
                     .render_area(vk::Rect2D {
                         offset: vk::Offset2D::default(),
-                        extent: self.display_extent,
+                        extent,
                     })
                     .layer_count(1)
                     .color_attachments(&colour);
                 d.cmd_begin_rendering(cmd, &info);
-                crate::gpu::pipeline::set_viewport_scissor(&self.device, cmd, self.display_extent);
+                crate::gpu::pipeline::set_viewport_scissor(&self.device, cmd, extent);
             }
             d.cmd_bind_pipeline(cmd, bind, self.pipeline.raw);
             d.cmd_bind_descriptor_sets(cmd, bind, self.layout.raw, 0, &[self.set], &[]);
@@ -222,7 +253,7 @@ impl PresentPass {
                     t.gain_ratio = 0.0;
                 }
                 d.cmd_push_constants(cmd, self.layout.raw, stages, 0, bytes_of(&t));
-                if self.fragment {
+                if fragment {
                     let rect = vk::Rect2D {
                         offset: vk::Offset2D {
                             x: t.origin[0],
@@ -239,18 +270,9 @@ impl PresentPass {
                     d.cmd_dispatch(cmd, groups(t.size[0] as u32), groups(t.size[1] as u32), 1);
                 }
             }
-            if self.fragment {
+            if fragment {
                 d.cmd_end_rendering(cmd);
             }
-        }
-    }
-
-    /// How the display image must be used while this pass records.
-    pub fn display_access(&self) -> crate::gpu::Access {
-        if self.fragment {
-            crate::gpu::Access::ColorAttachmentWrite
-        } else {
-            crate::gpu::Access::ComputeShaderWrite
         }
     }
 }

@@ -5,19 +5,22 @@
 
 use super::bytes_of;
 use super::filter_params::DepthFilterGpu;
+use super::scene_background::{background_layers, record_clear};
+use super::scene_geometry::SceneGeometry;
+use super::scene_objects::SceneObjects;
 use super::scene_textures::SceneTextures;
-use crate::gpu::barrier::image_barrier;
+use crate::frame_plan::ViewLayout;
 use crate::gpu::descriptor::{self, DescriptorPool, DescriptorSetLayout};
 use crate::gpu::image::ImageView;
+use crate::gpu::recorder::{ImageUse, Step};
 use crate::gpu::{
     Access, Buffer, Device, GraphicsDesc, Image, Pipeline, PipelineLayout, ShaderModule,
 };
 use crate::optics::StoredDepthFilter;
-use crate::render::layout::ViewLayout;
-use crate::scene::{Scene, Spin, Translation, Vertex};
+use crate::scene::Scene;
 use anyhow::{Context, Result};
 use ash::vk;
-use glam::{Mat3, Mat4, Vec4};
+use glam::{Mat4, Vec4};
 use std::collections::BTreeMap;
 use std::ops::Range;
 use std::sync::Arc;
@@ -32,21 +35,6 @@ struct ViewGpu {
     eye: u32,
     pad: [u32; 2],
 }
-
-#[repr(C)]
-#[derive(Clone, Copy)]
-struct ObjectGpu {
-    model: Mat4,
-    normal: Mat4,
-    colour_checker: Vec4,
-    specular_shininess: Vec4,
-    unlit: u32,
-    /// Index of its map, or NO_TEXTURE.
-    texture: u32,
-    pad: [u32; 2],
-}
-
-const NO_TEXTURE: u32 = u32::MAX;
 
 /// Which optional paths the scene pass's fragment shader was built with.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
@@ -75,14 +63,6 @@ struct Push {
     fused: u32,
 }
 
-struct Draw {
-    object: u32,
-    texture: Option<usize>,
-    first_index: u32,
-    index_count: u32,
-    vertex_offset: i32,
-}
-
 pub struct ScenePass {
     /// One pipeline per view count (the view mask is pipeline state).
     pipelines: BTreeMap<u32, Pipeline>,
@@ -91,100 +71,90 @@ pub struct ScenePass {
     textures: Option<SceneTextures>,
     _set_layout: DescriptorSetLayout,
     _pool: DescriptorPool,
-    set: vk::DescriptorSet,
-    _vertices: Buffer,
-    indices: Buffer,
+    /// One per frame slot (each binds that slot's object buffer).
+    sets: Vec<vk::DescriptorSet>,
+    geometry: SceneGeometry,
+    objects: SceneObjects,
     _views: Buffer,
-    objects: Buffer,
-    objects_gpu: Vec<ObjectGpu>,
-    spins: Vec<Spin>,
-    translations: Vec<Translation>,
-    /// Objects that move, each once.
-    moving: Vec<usize>,
     _lighting: Buffer,
     _filter: Buffer,
-    draws: Vec<Draw>,
     passes: Vec<Range<usize>>,
+    /// Per multiview pass, views of its layers (they hold the images).
     colour_views: Vec<ImageView>,
     depth_views: Vec<ImageView>,
+    colour: Arc<Image>,
+    depth: Arc<Image>,
     extent: vk::Extent2D,
     viewport: vk::Viewport,
     variant: SceneVariant,
     /// Per layer, the background's share (None: black, cleared by the pass).
     background: Option<Vec<[f32; 4]>>,
-    colour_image: vk::Image,
-    colour_layers: u32,
     fused: bool,
     device: Arc<Device>,
 }
 
+/// The per-view constants the shaders read.
+fn views_gpu(layout: &ViewLayout) -> Vec<ViewGpu> {
+    layout
+        .views
+        .iter()
+        .map(|v| ViewGpu {
+            matrix: v.matrix,
+            eye_position: v.eye_position.extend(1.0),
+            plane: v.plane as u32,
+            eye: v.eye as u32,
+            pad: [0; 2],
+        })
+        .collect()
+}
+
+/// What the scene calls for, as shader variant and `#define`s: no texture
+/// lookup, image, sampler or set without "textures", no Blinn-Phong code
+/// without "specular".
+fn variant_of(scene: &Scene) -> (SceneVariant, Vec<(&'static str, &'static str)>) {
+    let effects = scene.effects();
+    let variant = SceneVariant {
+        checker: effects.checker,
+        textures: effects.textures,
+        specular: effects.specular,
+    };
+    let mut defines = Vec::new();
+    for (on, name) in [
+        (variant.checker, "CHECKER"),
+        (variant.textures, "TEXTURES"),
+        (variant.specular, "SPECULAR"),
+    ] {
+        if on {
+            defines.push((name, "1"));
+        }
+    }
+    (variant, defines)
+}
+
 impl ScenePass {
-    /// `fused`: weight radiance by the depth filter here (`filter` None = weight 1).
+    /// `fused`: weight radiance by the depth filter here (`filter` None =
+    /// weight 1). `slots`: frames in flight (one object buffer each).
+    #[allow(clippy::too_many_arguments)]
     pub fn new(
         device: &Arc<Device>,
         layout: &ViewLayout,
         scene: &Scene,
-        colour: &Image,
-        depth: &Image,
+        colour: &Arc<Image>,
+        depth: &Arc<Image>,
         filter: Option<&StoredDepthFilter>,
         fused: bool,
+        slots: usize,
     ) -> Result<Self> {
-        // Geometry: every mesh in one vertex and one index buffer.
-        let mut vertices: Vec<Vertex> = Vec::new();
-        let mut indices: Vec<u32> = Vec::new();
-        let mut ranges = Vec::new();
-        for m in &scene.meshes {
-            ranges.push((
-                indices.len() as u32,
-                m.indices.len() as u32,
-                vertices.len() as i32,
-            ));
-            vertices.extend_from_slice(&m.vertices);
-            indices.extend_from_slice(&m.indices);
-        }
-        if vertices.is_empty() || indices.is_empty() {
-            anyhow::bail!("scene '{}' has nothing to draw", scene.name);
-        }
+        let geometry = SceneGeometry::new(device, scene)?;
+        let objects = SceneObjects::new(device, scene, slots)?;
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
-        let vertex_buf =
-            Buffer::device_local_with_data(device, "scene vertices", as_bytes(&vertices), storage)?;
-        let index_buf = Buffer::device_local_with_data(
-            device,
-            "scene indices",
-            as_bytes(&indices),
-            vk::BufferUsageFlags::INDEX_BUFFER,
-        )?;
-        let views: Vec<ViewGpu> = layout
-            .views
-            .iter()
-            .map(|v| ViewGpu {
-                matrix: v.matrix,
-                eye_position: v.eye_position.extend(1.0),
-                plane: v.plane as u32,
-                eye: v.eye as u32,
-                pad: [0; 2],
-            })
-            .collect();
-        let objects: Vec<ObjectGpu> = scene
-            .objects
-            .iter()
-            .map(|o| ObjectGpu {
-                model: o.model,
-                normal: Mat4::from_mat3(Mat3::from_mat4(o.model).inverse().transpose()),
-                colour_checker: o.material.colour.extend(o.material.checker),
-                specular_shininess: o.material.specular.extend(o.material.shininess),
-                unlit: o.material.unlit as u32,
-                texture: o.material.texture.map_or(NO_TEXTURE, |t| t as u32),
-                pad: [0; 2],
-            })
-            .collect();
+        let views_buf =
+            Buffer::with_data(device, "scene views", as_bytes(&views_gpu(layout)), storage)?;
         let lighting = LightingGpu {
             light_dir: scene.light_dir.normalize().extend(0.0),
             light: scene.light.extend(0.0),
             ambient: scene.ambient.extend(0.0),
         };
-        let views_buf = Buffer::with_data(device, "scene views", as_bytes(&views), storage)?;
-        let objects_buf = Buffer::with_data(device, "scene objects", as_bytes(&objects), storage)?;
         let lighting_buf = Buffer::with_data(
             device,
             "scene lighting",
@@ -195,65 +165,15 @@ impl ScenePass {
         let filter_buf =
             Buffer::with_data(device, "scene depth filter", bytes_of(&filter_gpu), storage)?;
 
-        let vf = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
-        let sb = vk::DescriptorType::STORAGE_BUFFER;
-        let set_layout = DescriptorSetLayout::new(
+        let (set_layout, pool, sets) = Self::descriptors(
             device,
-            "scene set layout",
-            &[
-                descriptor::binding(0, sb, vf),
-                descriptor::binding(1, sb, vf),
-                descriptor::binding(2, sb, vf),
-                descriptor::binding(3, vk::DescriptorType::UNIFORM_BUFFER, vf),
-                descriptor::binding(4, sb, vf),
-            ],
+            &geometry,
+            &objects,
+            &views_buf,
+            &lighting_buf,
+            &filter_buf,
         )?;
-        let pool = DescriptorPool::new(
-            device,
-            "scene pool",
-            1,
-            &[
-                vk::DescriptorPoolSize {
-                    ty: sb,
-                    descriptor_count: 4,
-                },
-                vk::DescriptorPoolSize {
-                    ty: vk::DescriptorType::UNIFORM_BUFFER,
-                    descriptor_count: 1,
-                },
-            ],
-        )?;
-        let set = pool.allocate(&set_layout)?;
-        for (binding, buf) in [
-            (0, &vertex_buf),
-            (1, &views_buf),
-            (2, &objects_buf),
-            (4, &filter_buf),
-        ] {
-            descriptor::write_buffer(device, set, binding, sb, buf.raw);
-        }
-        descriptor::write_buffer(
-            device,
-            set,
-            3,
-            vk::DescriptorType::UNIFORM_BUFFER,
-            lighting_buf.raw,
-        );
-
-        let push = [vk::PushConstantRange {
-            stage_flags: vf,
-            offset: 0,
-            size: std::mem::size_of::<Push>() as u32,
-        }];
-        // The scene pass builds only the work the scene calls for (its
-        // effects): no texture lookup, image, sampler or set without
-        // "textures", no Blinn-Phong code without "specular".
-        let effects = scene.effects();
-        let variant = SceneVariant {
-            checker: effects.checker,
-            textures: effects.textures,
-            specular: effects.specular,
-        };
+        let (variant, defines) = variant_of(scene);
         let textures = if variant.textures {
             Some(SceneTextures::new(device, &scene.textures)?)
         } else {
@@ -261,100 +181,49 @@ impl ScenePass {
         };
         let mut set_layouts = vec![set_layout.raw];
         set_layouts.extend(textures.as_ref().map(|t| t.set_layout.raw));
+        let push = [vk::PushConstantRange {
+            stage_flags: vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
+            offset: 0,
+            size: std::mem::size_of::<Push>() as u32,
+        }];
         let pipeline_layout =
             PipelineLayout::new(device, "scene pipeline layout", &set_layouts, &push)?;
-        let mut defines: Vec<(&str, &str)> = Vec::new();
-        if variant.checker {
-            defines.push(("CHECKER", "1"));
-        }
-        if variant.textures {
-            defines.push(("TEXTURES", "1"));
-        }
-        if variant.specular {
-            defines.push(("SPECULAR", "1"));
-        }
-        let vs = ShaderModule::from_registry_with(device, "scene.vert", &defines)?;
-        let fs = ShaderModule::from_registry_with(device, "scene.frag", &defines)?;
-        let mut pipelines = BTreeMap::new();
-        for r in &layout.passes {
-            let count = r.len() as u32;
-            if pipelines.contains_key(&count) {
-                continue;
-            }
-            let p = Pipeline::graphics(
-                device,
-                &format!("scene pipeline ({count} views)"),
-                &pipeline_layout,
-                &GraphicsDesc {
-                    vertex: &vs,
-                    fragment: &fs,
-                    color_formats: &[colour.desc.format],
-                    depth_format: Some(depth.desc.format),
-                    view_mask: (1u32 << count) - 1,
-                    // Reversed Z: nearer is larger.
-                    depth_compare: vk::CompareOp::GREATER,
-                    cull_mode: vk::CullModeFlags::NONE,
-                    topology: vk::PrimitiveTopology::TRIANGLE_LIST,
-                },
-            )?;
-            pipelines.insert(count, p);
-        }
+        let pipelines = Self::pipelines(
+            device,
+            layout,
+            &pipeline_layout,
+            &defines,
+            [colour.desc.format, depth.desc.format],
+        )?;
         let mut colour_views = Vec::new();
         let mut depth_views = Vec::new();
         for r in &layout.passes {
             colour_views.push(colour.range_view(r.start as u32, r.len() as u32)?);
             depth_views.push(depth.range_view(r.start as u32, r.len() as u32)?);
         }
-        let draws = scene
-            .objects
-            .iter()
-            .enumerate()
-            .map(|(i, o)| {
-                let (first_index, index_count, vertex_offset) = ranges[o.mesh];
-                Draw {
-                    object: i as u32,
-                    texture: o.material.texture,
-                    first_index,
-                    index_count,
-                    vertex_offset,
-                }
-            })
-            .collect();
         Ok(ScenePass {
             pipelines,
             layout: pipeline_layout,
             textures,
             _set_layout: set_layout,
             _pool: pool,
-            set,
-            _vertices: vertex_buf,
-            indices: index_buf,
+            sets,
+            geometry,
+            objects,
             _views: views_buf,
-            objects: objects_buf,
-            objects_gpu: objects.clone(),
-            spins: scene.spins.clone(),
-            translations: scene.translations.clone(),
-            moving: {
-                let mut m: Vec<usize> = scene.spins.iter().map(|s| s.object).collect();
-                m.extend(scene.translations.iter().map(|t| t.object));
-                m.sort_unstable();
-                m.dedup();
-                m
-            },
             _lighting: lighting_buf,
             _filter: filter_buf,
-            draws,
             passes: layout.passes.clone(),
             colour_views,
             depth_views,
+            colour: colour.clone(),
+            depth: depth.clone(),
             extent: vk::Extent2D {
                 width: layout.extent[0],
                 height: layout.extent[1],
             },
             variant,
             background: background_layers(scene, layout, filter, fused),
-            colour_image: colour.raw,
-            colour_layers: colour.desc.layers,
             viewport: vk::Viewport {
                 x: layout.viewport_offset[0] as f32,
                 y: layout.viewport_offset[1] as f32,
@@ -366,6 +235,99 @@ impl ScenePass {
             fused,
             device: device.clone(),
         })
+    }
+
+    /// Set 0: vertices, views, objects (one set per frame slot), lighting, filter.
+    fn descriptors(
+        device: &Arc<Device>,
+        geometry: &SceneGeometry,
+        objects: &SceneObjects,
+        views: &Buffer,
+        lighting: &Buffer,
+        filter: &Buffer,
+    ) -> Result<(DescriptorSetLayout, DescriptorPool, Vec<vk::DescriptorSet>)> {
+        let vf = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
+        let sb = vk::DescriptorType::STORAGE_BUFFER;
+        let ub = vk::DescriptorType::UNIFORM_BUFFER;
+        let set_layout = DescriptorSetLayout::new(
+            device,
+            "scene set layout",
+            &[
+                descriptor::binding(0, sb, vf),
+                descriptor::binding(1, sb, vf),
+                descriptor::binding(2, sb, vf),
+                descriptor::binding(3, ub, vf),
+                descriptor::binding(4, sb, vf),
+            ],
+        )?;
+        let n = objects.slots() as u32;
+        let pool = DescriptorPool::new(
+            device,
+            "scene pool",
+            n,
+            &[
+                vk::DescriptorPoolSize {
+                    ty: sb,
+                    descriptor_count: 4 * n,
+                },
+                vk::DescriptorPoolSize {
+                    ty: ub,
+                    descriptor_count: n,
+                },
+            ],
+        )?;
+        let mut sets = Vec::new();
+        for slot in 0..objects.slots() {
+            let set = pool.allocate(&set_layout)?;
+            for (binding, buf) in [
+                (0, &geometry.vertices),
+                (1, views),
+                (2, objects.buffer(slot)),
+                (4, filter),
+            ] {
+                descriptor::write_buffer(device, set, binding, sb, buf.raw);
+            }
+            descriptor::write_buffer(device, set, 3, ub, lighting.raw);
+            sets.push(set);
+        }
+        Ok((set_layout, pool, sets))
+    }
+
+    /// One pipeline per distinct view count of the multiview passes.
+    fn pipelines(
+        device: &Arc<Device>,
+        layout: &ViewLayout,
+        pipeline_layout: &PipelineLayout,
+        defines: &[(&str, &str)],
+        [colour_format, depth_format]: [vk::Format; 2],
+    ) -> Result<BTreeMap<u32, Pipeline>> {
+        let vs = ShaderModule::from_registry_with(device, "scene.vert", defines)?;
+        let fs = ShaderModule::from_registry_with(device, "scene.frag", defines)?;
+        let mut pipelines = BTreeMap::new();
+        for r in &layout.passes {
+            let count = r.len() as u32;
+            if pipelines.contains_key(&count) {
+                continue;
+            }
+            let p = Pipeline::graphics(
+                device,
+                &format!("scene pipeline ({count} views)"),
+                pipeline_layout,
+                &GraphicsDesc {
+                    vertex: &vs,
+                    fragment: &fs,
+                    color_formats: &[colour_format],
+                    depth_format: Some(depth_format),
+                    view_mask: (1u32 << count) - 1,
+                    // Reversed Z: nearer is larger.
+                    depth_compare: vk::CompareOp::GREATER,
+                    cull_mode: vk::CullModeFlags::NONE,
+                    topology: vk::PrimitiveTopology::TRIANGLE_LIST,
+                },
+            )?;
+            pipelines.insert(count, p);
+        }
+        Ok(pipelines)
     }
 
     /// Whether the fragment shader was built with a texture path (checker or maps).
@@ -385,46 +347,48 @@ impl ScenePass {
 
     /// Whether anything is uploaded per frame (only for animated scenes).
     pub fn animated(&self) -> bool {
-        !self.moving.is_empty()
+        self.objects.animated()
     }
 
-    /// Animates: objects turn (spins, about their own origin) and move
-    /// (translations) to where they are at time `t` (s). Call only between
-    /// frames (the buffer is host-visible and read by the GPU).
-    pub fn set_time(&mut self, t: f64) -> Result<()> {
-        for &object in &self.moving {
-            let mut o = self.objects_gpu[object];
-            let base = o.model;
-            let mut turn = Mat4::IDENTITY;
-            for spin in self.spins.iter().filter(|s| s.object == object) {
-                turn = Mat4::from_axis_angle(spin.axis, (t * spin.rad_per_s as f64) as f32) * turn;
-            }
-            let mut origin = base.w_axis.truncate();
-            for tr in self.translations.iter().filter(|s| s.object == object) {
-                origin += tr.offset(t);
-            }
-            let mut rest = base;
-            rest.w_axis = Vec4::W;
-            o.model = Mat4::from_translation(origin) * turn * rest;
-            o.normal = Mat4::from_mat3(Mat3::from_mat4(o.model).inverse().transpose());
-            let offset = (object * std::mem::size_of::<ObjectGpu>()) as u64;
-            self.objects.write(offset, super::bytes_of(&o))?;
-        }
-        Ok(())
+    /// Animates frame slot `slot` to time `t` (s); see [`SceneObjects::set_time`].
+    pub fn set_time(&mut self, slot: usize, t: f64) -> Result<()> {
+        self.objects.set_time(slot, t)
     }
 
-    /// Records the multiview passes. Colour must be in ColorAttachmentWrite and
-    /// depth in DepthAttachmentWrite; both are cleared (black, depth 0 = infinity).
-    pub fn record(&self, cmd: vk::CommandBuffer) -> Result<()> {
-        let d = &self.device.raw;
+    /// The pass's steps for frame slot `slot`: the background clear (when the
+    /// background is not black), then the multiview passes, which clear
+    /// depth to 0 (infinity) and colour to black unless the background was.
+    pub fn steps(&self, slot: usize) -> Vec<Step<'_>> {
+        let mut steps = Vec::new();
         if let Some(bg) = &self.background {
-            self.clear_layers(cmd, bg);
+            steps.push(Step::new(
+                Some("scene"),
+                vec![ImageUse::new(&self.colour, Access::TransferWrite)],
+                move |cmd| {
+                    record_clear(&self.device, cmd, &self.colour, bg);
+                    Ok(())
+                },
+            ));
         }
+        steps.push(Step::new(
+            Some("scene"),
+            vec![
+                ImageUse::new(&self.colour, Access::ColorAttachmentWrite),
+                ImageUse::new(&self.depth, Access::DepthAttachmentWrite),
+            ],
+            move |cmd| self.record(cmd, slot),
+        ));
+        steps
+    }
+
+    fn record(&self, cmd: vk::CommandBuffer, slot: usize) -> Result<()> {
+        let d = &self.device.raw;
         let load = if self.background.is_some() {
             vk::AttachmentLoadOp::LOAD
         } else {
             vk::AttachmentLoadOp::CLEAR
         };
+        let set = self.sets[slot];
         for (k, r) in self.passes.iter().enumerate() {
             let count = r.len() as u32;
             let colour = [vk::RenderingAttachmentInfo::default()
@@ -479,11 +443,11 @@ impl ScenePass {
                     vk::PipelineBindPoint::GRAPHICS,
                     self.layout.raw,
                     0,
-                    &[self.set],
+                    &[set],
                     &[],
                 );
-                d.cmd_bind_index_buffer(cmd, self.indices.raw, 0, vk::IndexType::UINT32);
-                for draw in &self.draws {
+                d.cmd_bind_index_buffer(cmd, self.geometry.indices.raw, 0, vk::IndexType::UINT32);
+                for draw in &self.geometry.draws {
                     if let Some(t) = &self.textures {
                         d.cmd_bind_descriptor_sets(
                             cmd,
@@ -522,85 +486,9 @@ impl ScenePass {
     }
 }
 
-impl ScenePass {
-    /// Clears each layer to its share of the background (a multiview pass
-    /// has one clear value for all its views), leaving the image as found.
-    fn clear_layers(&self, cmd: vk::CommandBuffer, colours: &[[f32; 4]]) {
-        let range = |layer: u32, count: u32| {
-            vk::ImageSubresourceRange::default()
-                .aspect_mask(vk::ImageAspectFlags::COLOR)
-                .level_count(1)
-                .base_array_layer(layer)
-                .layer_count(count)
-        };
-        let all = range(0, self.colour_layers);
-        let (image, d) = (self.colour_image, &self.device);
-        image_barrier(
-            d,
-            cmd,
-            image,
-            all,
-            Access::ColorAttachmentWrite,
-            Access::TransferWrite,
-        );
-        for (layer, c) in colours.iter().enumerate() {
-            let value = vk::ClearColorValue { float32: *c };
-            unsafe {
-                d.raw.cmd_clear_color_image(
-                    cmd,
-                    image,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    &value,
-                    &[range(layer as u32, 1)],
-                )
-            };
-        }
-        image_barrier(
-            d,
-            cmd,
-            image,
-            all,
-            Access::TransferWrite,
-            Access::ColorAttachmentWrite,
-        );
-    }
-}
-
-/// Each layer's clear colour for the scene's background, which lies at
-/// infinity (stored depth 0). Fused, the fragment shader never sees cleared
-/// pixels, so the clear itself carries the plane's weight at depth 0 (all on
-/// the farthest plane for tent and box); with the separate filter pass, that
-/// pass weights cleared pixels by their depth like any other. None when black.
-fn background_layers(
-    scene: &Scene,
-    layout: &ViewLayout,
-    filter: Option<&StoredDepthFilter>,
-    fused: bool,
-) -> Option<Vec<[f32; 4]>> {
-    if scene.background == glam::Vec3::ZERO {
-        return None;
-    }
-    let at_infinity = filter.map(|f| f.weights_shader(0.0));
-    Some(
-        layout
-            .views
-            .iter()
-            .map(|v| {
-                let w = match (&at_infinity, fused) {
-                    (Some(w), true) => w.weight(v.plane),
-                    _ => 1.0,
-                };
-                (scene.background * w).extend(1.0).to_array()
-            })
-            .collect(),
-    )
-}
-
 fn as_bytes<T: Copy>(v: &[T]) -> &[u8] {
     crate::gpu::buffer::as_bytes(v)
 }
 
-// The std430 layouts the shaders declare.
-const _: () =
-    assert!(std::mem::size_of::<ViewGpu>() == 96 && std::mem::size_of::<ObjectGpu>() == 176);
-const _: () = assert!(std::mem::size_of::<Vertex>() == 44);
+// The std430 layout the shaders declare.
+const _: () = assert!(std::mem::size_of::<ViewGpu>() == 96);

@@ -1,7 +1,8 @@
-//! Rendering: view layout, the GPU passes' orchestration and headless output.
+//! Rendering: the frame's passes in order through the recorder, and headless output.
 
 pub mod headless;
-pub mod layout;
+/// The view layout lives in the Vulkan-free frame plan; kept here for callers.
+pub use crate::frame_plan::view_layout as layout;
 pub mod output;
 pub mod present_reference;
 pub mod renderer;

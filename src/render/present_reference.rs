@@ -12,6 +12,10 @@
 //! from the GPU come only from its division and from `precise` being honoured.
 
 use crate::calibration::Calibration;
+pub use crate::frame_plan::tiles::{
+    tile_params, transfer_lut, TileParams, ORIENT_FLIP_X, ORIENT_FLIP_Y, ORIENT_NO_WARP,
+    ORIENT_TURNS_SHIFT, TILE_PARAMS_SIZE,
+};
 use crate::optics::intensity::BAYER8;
 use half::f16;
 
@@ -107,131 +111,6 @@ impl Layers {
             texels,
         }
     }
-}
-
-/// Orientation bits: bit 0 flip x, bit 1 flip y, bits 2-3 quarter turns.
-pub const ORIENT_FLIP_X: u32 = 1;
-pub const ORIENT_FLIP_Y: u32 = 2;
-pub const ORIENT_TURNS_SHIFT: u32 = 2;
-/// The tile has no alignment warp: tile pixel centres land exactly on texel
-/// centres, so the bilinear weights are exactly 0 and one texel is read.
-pub const ORIENT_NO_WARP: u32 = 16;
-
-/// One tile's constants exactly as the present pass's push constants hold
-/// them: `#[repr(C)]` with the shader's std430 offsets (96 bytes, no padding).
-#[repr(C)]
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct TileParams {
-    /// Rows of the inverse homography (monitor tile-local -> ideal), w = 0.
-    pub hinv: [[f32; 4]; 3],
-    /// The tile's top-left monitor pixel.
-    pub origin: [i32; 2],
-    /// The tile's size (monitor pixels).
-    pub size: [i32; 2],
-    /// The layer rectangle the tile shows.
-    pub layer_size: [i32; 2],
-    /// Layer index (= view index = eye * planes + plane).
-    pub layer: u32,
-    /// Bit 0 flip x, bit 1 flip y, bits 2-3 quarter turns.
-    pub orient: u32,
-    /// G_ref / G_plane.
-    pub gain_ratio: f32,
-    /// First entry of this plane's table in [`transfer_lut`].
-    pub lut_base: u32,
-    pub max_code: u32,
-    /// 1 for ordered dither, 0 for nearest.
-    pub dither: u32,
-}
-
-/// Size of [`TileParams`] and of the shader's push-constant block.
-pub const TILE_PARAMS_SIZE: usize = 96;
-const _: () = assert!(std::mem::size_of::<TileParams>() == TILE_PARAMS_SIZE);
-
-impl TileParams {
-    /// The push-constant bytes (native endianness, as the GPU reads them).
-    pub fn to_bytes(&self) -> [u8; TILE_PARAMS_SIZE] {
-        let mut words = [0u32; TILE_PARAMS_SIZE / 4];
-        for (r, row) in self.hinv.iter().enumerate() {
-            for (c, v) in row.iter().enumerate() {
-                words[r * 4 + c] = v.to_bits();
-            }
-        }
-        words[12] = self.origin[0] as u32;
-        words[13] = self.origin[1] as u32;
-        words[14] = self.size[0] as u32;
-        words[15] = self.size[1] as u32;
-        words[16] = self.layer_size[0] as u32;
-        words[17] = self.layer_size[1] as u32;
-        words[18] = self.layer;
-        words[19] = self.orient;
-        words[20] = self.gain_ratio.to_bits();
-        words[21] = self.lut_base;
-        words[22] = self.max_code;
-        words[23] = self.dither;
-        let mut out = [0u8; TILE_PARAMS_SIZE];
-        for (chunk, w) in out.chunks_exact_mut(4).zip(words) {
-            chunk.copy_from_slice(&w.to_ne_bytes());
-        }
-        out
-    }
-}
-
-/// First entry of each plane's table in [`transfer_lut`].
-fn lut_bases(cal: &Calibration) -> Vec<u32> {
-    let mut base = 0u32;
-    cal.planes
-        .iter()
-        .map(|p| {
-            let b = base;
-            base += p.transfer.max_code() + 1;
-            b
-        })
-        .collect()
-}
-
-/// Every plane's transfer table as f32, concatenated near to far (plane p at
-/// p * (max_code + 1): all planes share the monitor's bit depth).
-pub fn transfer_lut(cal: &Calibration) -> Vec<f32> {
-    cal.planes
-        .iter()
-        .flat_map(|p| p.transfer.table().iter().map(|&g| g as f32))
-        .collect()
-}
-
-/// One [`TileParams`] per view, in view order (eye-major).
-pub fn tile_params(cal: &Calibration) -> Vec<TileParams> {
-    let bases = lut_bases(cal);
-    let g_ref = cal.reference_gain();
-    let n = cal.planes.len();
-    (0..2 * n)
-        .map(|view| {
-            let (eye, plane) = (view / n, view % n);
-            let tile = cal.tile(eye, plane);
-            let m = tile.warp.inverse_matrix();
-            let row = |r: usize| {
-                let v = m.row(r);
-                [v.x as f32, v.y as f32, v.z as f32, 0.0]
-            };
-            let orient = ((tile.flip_x as u32) * ORIENT_FLIP_X)
-                | ((tile.flip_y as u32) * ORIENT_FLIP_Y)
-                | ((tile.warp.is_identity() as u32) * ORIENT_NO_WARP)
-                | (((tile.rotation.0 as u32) & 3) << ORIENT_TURNS_SHIFT);
-            let ls = tile.layer_size();
-            let p = &cal.planes[plane];
-            TileParams {
-                hinv: [row(0), row(1), row(2)],
-                origin: tile.origin.map(|v| v as i32),
-                size: tile.size.map(|v| v as i32),
-                layer_size: ls.map(|v| v as i32),
-                layer: view as u32,
-                orient,
-                gain_ratio: (g_ref / p.gain) as f32,
-                lut_base: bases[plane],
-                max_code: p.transfer.max_code(),
-                dither: cal.dither as u32,
-            }
-        })
-        .collect()
 }
 
 /// ((a.x * b.x + a.y * b.y) + a.z * b.z), unfused, as `precise dot` on the GPU.

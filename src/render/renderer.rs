@@ -1,11 +1,20 @@
-//! The frame: scene pass, depth-filter pass (unless fused), present pass.
-//! Owns the images the passes share and the barriers between them.
+//! The frame: scene pass, depth-filter pass (unless fused), present pass,
+//! and on screen the blit into the swapchain image, in one submission. The
+//! renderer owns the images the passes share; the recorder
+//! (`gpu::recorder`) records every barrier from the passes' declarations,
+//! and the frame ring (`gpu::frames`) keeps frames in flight.
 
 use crate::calibration::Calibration;
-use crate::gpu::{Access, Device, Image, ImageDesc, Profiler};
+use crate::frame_plan::ViewLayout;
+use crate::gpu::frames::FrameRing;
+use crate::gpu::profiler::PassTiming;
+use crate::gpu::recorder::{Recorder, Step};
+use crate::gpu::{Device, Image, ImageDesc};
 use crate::optics::{FilterKind, StoredDepthFilter};
-use crate::passes::{CopyPass, FilterPass, PresentPass, ScenePass};
-use crate::render::layout::ViewLayout;
+use crate::passes::blit_pass::clear_display_step;
+use crate::passes::{
+    BlitPass, CopyPass, FilterPass, PresentForm, PresentPass, ScenePass, SwapTarget,
+};
 use crate::render::present_reference::Layers;
 use crate::scene::Scene;
 use anyhow::{Context, Result};
@@ -50,6 +59,11 @@ pub struct RenderOptions {
     pub with_copy: bool,
     /// Views per multiview pass (default: the device's maxMultiviewViewCount).
     pub views_per_pass: Option<usize>,
+    /// The present pass's form (same codes either way).
+    pub present: PresentForm,
+    /// Frames recorded ahead of the GPU (`dioptra run`); a headless frame
+    /// waits for itself whatever this is.
+    pub frames_in_flight: usize,
 }
 
 impl Default for RenderOptions {
@@ -60,6 +74,8 @@ impl Default for RenderOptions {
             layer_format: LayerFormat::F16,
             with_copy: false,
             views_per_pass: None,
+            present: PresentForm::Fragment,
+            frames_in_flight: 1,
         }
     }
 }
@@ -75,22 +91,66 @@ pub struct FrameTimes {
     pub cpu_ms: f64,
 }
 
+impl FrameTimes {
+    /// The named spans of one frame's timestamps.
+    fn from_timings(timings: &[PassTiming]) -> Self {
+        let mut t = FrameTimes::default();
+        for p in timings {
+            match p.name.as_str() {
+                "scene" => t.scene_ms = p.ms,
+                "filter" => t.filter_ms = p.ms,
+                "present" => t.present_ms = p.ms,
+                "copy" => t.copy_ms = p.ms,
+                _ => {}
+            }
+        }
+        t.gpu_ms = t.scene_ms + t.filter_ms + t.present_ms;
+        t
+    }
+}
+
+/// What a frame renders (None in [`Renderer::submit`]: only show the last
+/// display image again).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct FrameWork {
+    /// Show only this plane's tiles (time-multiplexed displays).
+    pub only_plane: Option<usize>,
+    /// Scene time for animation (s).
+    pub time_s: Option<f64>,
+}
+
+/// A frame slot taken by [`Renderer::begin`].
+#[derive(Clone, Copy, Debug)]
+pub struct FrameStart {
+    pub slot: usize,
+    /// The semaphore a swapchain acquire for this frame must signal.
+    pub acquire: vk::Semaphore,
+    /// GPU times of the frame this slot held before (N frames back), now finished.
+    pub finished: Option<FrameTimes>,
+}
+
+/// Where a submitted frame goes: the acquired image, and the semaphore its
+/// present waits on.
+#[derive(Clone, Copy, Debug)]
+pub struct Onscreen {
+    pub target: SwapTarget,
+    pub rendered: vk::Semaphore,
+}
+
 pub struct Renderer {
-    // Passes hold views into the images: they go first.
     scene: ScenePass,
     filter: Option<FilterPass>,
     present: PresentPass,
     copy: Option<CopyPass>,
-    profiler: Profiler,
-    colour: Image,
-    depth: Image,
-    display: Image,
+    blit: BlitPass,
+    recorder: Recorder,
+    ring: FrameRing,
+    colour: Arc<Image>,
+    depth: Arc<Image>,
+    display: Arc<Image>,
     pub layout: ViewLayout,
     pub options: RenderOptions,
     max_code: u32,
-    display_state: Access,
-    colour_state: Access,
-    depth_state: Access,
     device: Arc<Device>,
 }
 
@@ -108,7 +168,7 @@ impl Renderer {
         let layout = ViewLayout::new(cal, max_views, device.info().max_viewport);
         let layers = layout.layers() as u32;
         let usage_common = vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_SRC;
-        let colour = Image::new(
+        let colour = Arc::new(Image::new(
             device,
             "layers: radiance",
             ImageDesc {
@@ -122,8 +182,8 @@ impl Renderer {
                     | vk::ImageUsageFlags::STORAGE
                     | vk::ImageUsageFlags::TRANSFER_DST,
             },
-        )?;
-        let depth = Image::new(
+        )?);
+        let depth = Arc::new(Image::new(
             device,
             "layers: depth",
             ImageDesc {
@@ -133,8 +193,8 @@ impl Renderer {
                 format: vk::Format::D32_SFLOAT,
                 usage: usage_common | vk::ImageUsageFlags::DEPTH_STENCIL_ATTACHMENT,
             },
-        )?;
-        let display = Image::new(
+        )?);
+        let display = Arc::new(Image::new(
             device,
             "display",
             ImageDesc {
@@ -147,9 +207,10 @@ impl Renderer {
                     | vk::ImageUsageFlags::TRANSFER_SRC
                     | vk::ImageUsageFlags::TRANSFER_DST,
             },
-        )?;
+        )?);
         let stored: Option<StoredDepthFilter> = options.filter.map(|k| cal.stored_depth_filter(k));
         let fused = options.placement == Placement::Fused;
+        let in_flight = options.frames_in_flight.max(1);
         let scene_pass = ScenePass::new(
             device,
             &layout,
@@ -158,6 +219,7 @@ impl Renderer {
             &depth,
             stored.as_ref(),
             fused,
+            in_flight,
         )?;
         let filter = if fused {
             None
@@ -170,56 +232,32 @@ impl Renderer {
                 stored.as_ref(),
             )?)
         };
-        let present = PresentPass::new(device, cal, &layout, &colour, &display)?;
+        let present = PresentPass::new(device, cal, &layout, &colour, &display, options.present)?;
         let copy = if options.with_copy {
             Some(CopyPass::new(device, &layout, &colour, &depth)?)
         } else {
             None
         };
-        let profiler = Profiler::new(device, 8)?;
-        let mut r = Renderer {
+        let mut recorder = Recorder::new(device);
+        device.submit_and_wait(|cmd| {
+            recorder.record(cmd, None, vec![clear_display_step(device, &display)])
+        })?;
+        Ok(Renderer {
             scene: scene_pass,
             filter,
             present,
             copy,
-            profiler,
+            blit: BlitPass::new(device, &display),
+            recorder,
+            ring: FrameRing::new(device, in_flight)?,
             colour,
             depth,
             display,
             layout,
             options,
             max_code: (1u32 << cal.monitor.bits_per_channel) - 1,
-            display_state: Access::Undefined,
-            colour_state: Access::Undefined,
-            depth_state: Access::Undefined,
             device: device.clone(),
-        };
-        r.clear_display()?;
-        Ok(r)
-    }
-
-    /// Monitor pixels outside every tile stay black: cleared once, never written.
-    fn clear_display(&mut self) -> Result<()> {
-        let display = &self.display;
-        self.device.submit_and_wait(|cmd| {
-            display.barrier(cmd, Access::Undefined, Access::TransferWrite);
-            let black = vk::ClearColorValue {
-                float32: [0.0, 0.0, 0.0, 1.0],
-            };
-            unsafe {
-                self.device.raw.cmd_clear_color_image(
-                    cmd,
-                    display.raw,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    &black,
-                    &[display.full_range()],
-                )
-            };
-            display.barrier(cmd, Access::TransferWrite, Access::ComputeShaderWrite);
-            Ok(())
-        })?;
-        self.display_state = Access::ComputeShaderWrite;
-        Ok(())
+        })
     }
 
     /// Renders one frame and waits for it.
@@ -228,98 +266,96 @@ impl Renderer {
     }
 
     /// Renders one frame at scene time `time_s` (animation), showing only
-    /// plane `only_plane`'s tiles when given (time-multiplexed displays).
+    /// plane `only_plane`'s tiles when given, and waits for it.
     pub fn frame_for(
         &mut self,
         only_plane: Option<usize>,
         time_s: Option<f64>,
     ) -> Result<FrameTimes> {
-        if let Some(t) = time_s {
-            self.scene.set_time(t)?;
-        }
         let start = Instant::now();
-        let fused = self.filter.is_none();
-        let (colour, depth, display) = (&self.colour, &self.depth, &self.display);
-        let (scene, filter, present, copy) = (&self.scene, &self.filter, &self.present, &self.copy);
-        let profiler = &mut self.profiler;
-        let (colour_prev, depth_prev, display_prev) =
-            (self.colour_state, self.depth_state, self.display_state);
-        // Final states, for the next frame's barriers and for readbacks.
-        // Read by the present pass, compute or fragment form.
-        let colour_end = Access::ShaderRead;
-        let depth_end = if copy.is_some() {
-            Access::TransferRead
-        } else if fused {
-            Access::DepthAttachmentWrite
-        } else {
-            Access::ComputeShaderRead
-        };
-        self.device.submit_and_wait(|cmd| {
-            profiler.begin_frame(cmd);
-            // From last frame's use (the fence between frames orders it anyway).
-            colour.barrier(cmd, colour_prev, Access::ColorAttachmentWrite);
-            depth.barrier(cmd, depth_prev, Access::DepthAttachmentWrite);
-            profiler.begin(cmd, "scene")?;
-            scene.record(cmd)?;
-            profiler.end(cmd)?;
-            if let Some(f) = filter {
-                colour.barrier(
-                    cmd,
-                    Access::ColorAttachmentWrite,
-                    Access::ComputeShaderWrite,
-                );
-                depth.barrier(cmd, Access::DepthAttachmentWrite, Access::ComputeShaderRead);
-                profiler.begin(cmd, "filter")?;
-                f.record(cmd);
-                profiler.end(cmd)?;
-                colour.barrier(cmd, Access::ComputeShaderWrite, Access::ShaderRead);
-            } else {
-                colour.barrier(cmd, Access::ColorAttachmentWrite, Access::ShaderRead);
+        let frame = self.begin()?;
+        self.submit(&frame, Some(FrameWork { only_plane, time_s }), None)?;
+        let timings = self.ring.wait(frame.slot)?;
+        let mut t = FrameTimes::from_timings(&timings);
+        t.cpu_ms = start.elapsed().as_secs_f64() * 1e3;
+        Ok(t)
+    }
+
+    /// Takes the next frame slot, waiting for the frame it held (the frame
+    /// `frames_in_flight` back): the only CPU wait of a frame.
+    pub fn begin(&mut self) -> Result<FrameStart> {
+        let (slot, finished) = self.ring.begin()?;
+        Ok(FrameStart {
+            slot,
+            acquire: self.ring.slot(slot).acquire,
+            finished: finished.map(|f| FrameTimes::from_timings(&f.timings)),
+        })
+    }
+
+    /// Records and submits the frame begun as `frame`: its passes (unless
+    /// `work` is None) and, given `onscreen`, the blit into the acquired
+    /// swapchain image, which then waits for the acquire and signals
+    /// `onscreen.rendered`. Returns without waiting for the GPU.
+    pub fn submit(
+        &mut self,
+        frame: &FrameStart,
+        work: Option<FrameWork>,
+        onscreen: Option<Onscreen>,
+    ) -> Result<()> {
+        let slot = frame.slot;
+        if let Some(t) = work.and_then(|w| w.time_s) {
+            self.scene.set_time(slot, t)?;
+        }
+        let mut steps: Vec<Step<'_>> = Vec::new();
+        if let Some(w) = work {
+            steps.extend(self.scene.steps(slot));
+            if let Some(f) = &self.filter {
+                steps.extend(f.steps());
             }
-            display.barrier(cmd, display_prev, present.display_access());
-            profiler.begin(cmd, "present")?;
-            present.record(cmd, only_plane);
-            profiler.end(cmd)?;
-            if let Some(c) = copy {
-                colour.barrier(cmd, Access::ShaderRead, Access::TransferRead);
-                let depth_now = if fused {
-                    Access::DepthAttachmentWrite
-                } else {
-                    Access::ComputeShaderRead
-                };
-                depth.barrier(cmd, depth_now, Access::TransferRead);
-                profiler.begin(cmd, "copy")?;
-                c.record(cmd, colour, depth);
-                profiler.end(cmd)?;
-                colour.barrier(cmd, Access::TransferRead, Access::ShaderRead);
-            }
-            Ok(())
-        })?;
-        self.colour_state = colour_end;
-        self.depth_state = depth_end;
-        self.display_state = self.present.display_access();
-        let mut t = FrameTimes {
-            cpu_ms: start.elapsed().as_secs_f64() * 1e3,
-            ..Default::default()
-        };
-        for p in self.profiler.results()? {
-            match p.name.as_str() {
-                "scene" => t.scene_ms = p.ms,
-                "filter" => t.filter_ms = p.ms,
-                "present" => t.present_ms = p.ms,
-                "copy" => t.copy_ms = p.ms,
-                _ => {}
+            steps.extend(self.present.steps(w.only_plane));
+            if let Some(c) = &self.copy {
+                steps.extend(c.steps());
             }
         }
-        t.gpu_ms = t.scene_ms + t.filter_ms + t.present_ms;
-        Ok(t)
+        if let Some(o) = onscreen {
+            steps.extend(self.blit.steps(o.target));
+        }
+        let s = self.ring.slot(slot);
+        let (cmd, profiler) = (s.cmd, &mut s.profiler);
+        self.recorder.record(cmd, Some(profiler), steps)?;
+        // The acquire gates only the blit: the passes before it run at once.
+        self.ring.submit(
+            slot,
+            onscreen.map(|_| vk::PipelineStageFlags2::ALL_TRANSFER),
+            onscreen.map(|o| o.rendered),
+        )
+    }
+
+    /// Submits frame `frame` with no work, only to finish it (waiting on its
+    /// acquire semaphore when `acquired`, so that the semaphore is free again).
+    pub fn submit_empty(&mut self, frame: &FrameStart, acquired: bool) -> Result<()> {
+        self.ring.submit(
+            frame.slot,
+            acquired.then_some(vk::PipelineStageFlags2::ALL_COMMANDS),
+            None,
+        )
+    }
+
+    /// Waits for every frame in flight (before a swapchain goes, or a readback).
+    pub fn wait_idle(&mut self) -> Result<()> {
+        self.ring.wait_all()
+    }
+
+    /// Barriers the recorder has recorded so far.
+    pub fn barriers_recorded(&self) -> u64 {
+        self.recorder.barriers
     }
 
     /// The weighted layers of the last frame, linear RGBA.
     pub fn read_layers(&self) -> Result<Layers> {
         let bytes = self
             .colour
-            .readback_all(self.colour_state)
+            .readback_all(self.recorder.state(&self.colour))
             .context("reading the layers back")?;
         let extent = self.layout.extent;
         Ok(match self.options.layer_format {
@@ -332,7 +368,7 @@ impl Renderer {
     pub fn read_depth(&self) -> Result<Vec<f32>> {
         let bytes = self
             .depth
-            .readback_all(self.depth_state)
+            .readback_all(self.recorder.state(&self.depth))
             .context("reading depth back")?;
         Ok(crate::gpu::buffer::f32s_from_bytes(&bytes))
     }
@@ -341,7 +377,7 @@ impl Renderer {
     pub fn read_display(&self) -> Result<Vec<[u16; 3]>> {
         let bytes = self
             .display
-            .readback_all(self.display_state)
+            .readback_all(self.recorder.state(&self.display))
             .context("reading the display image back")?;
         Ok(match self.display.desc.format {
             vk::Format::R8G8B8A8_UNORM => bytes
@@ -359,71 +395,6 @@ impl Renderer {
                 })
                 .collect(),
         })
-    }
-
-    /// Records the copy of the last frame's display image into `dst` (a
-    /// swapchain image, scaled with nearest sampling when sizes differ, so
-    /// codes are never blended) and leaves `dst` ready to present.
-    pub fn record_blit(
-        &mut self,
-        cmd: vk::CommandBuffer,
-        dst: vk::Image,
-        dst_extent: vk::Extent2D,
-    ) {
-        use crate::gpu::barrier::image_barrier;
-        let range = self.display.full_range();
-        self.display
-            .barrier(cmd, self.display_state, Access::TransferRead);
-        image_barrier(
-            &self.device,
-            cmd,
-            dst,
-            range,
-            Access::Undefined,
-            Access::TransferWrite,
-        );
-        let layers = vk::ImageSubresourceLayers {
-            aspect_mask: vk::ImageAspectFlags::COLOR,
-            mip_level: 0,
-            base_array_layer: 0,
-            layer_count: 1,
-        };
-        let src_end = vk::Offset3D {
-            x: self.display.desc.width as i32,
-            y: self.display.desc.height as i32,
-            z: 1,
-        };
-        let dst_end = vk::Offset3D {
-            x: dst_extent.width as i32,
-            y: dst_extent.height as i32,
-            z: 1,
-        };
-        let region = vk::ImageBlit {
-            src_subresource: layers,
-            src_offsets: [vk::Offset3D::default(), src_end],
-            dst_subresource: layers,
-            dst_offsets: [vk::Offset3D::default(), dst_end],
-        };
-        unsafe {
-            self.device.raw.cmd_blit_image(
-                cmd,
-                self.display.raw,
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                dst,
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                &[region],
-                vk::Filter::NEAREST,
-            )
-        };
-        image_barrier(
-            &self.device,
-            cmd,
-            dst,
-            range,
-            Access::TransferWrite,
-            Access::Present,
-        );
-        self.display_state = Access::TransferRead;
     }
 
     /// The scene pass's fragment shader has a texture path.

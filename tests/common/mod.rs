@@ -9,6 +9,7 @@ use dioptra::gpu::buffer::{as_bytes, f32s_from_bytes};
 use dioptra::gpu::descriptor::{self, DescriptorPool, DescriptorSetLayout};
 use dioptra::gpu::image::f16_to_f32;
 use dioptra::gpu::pipeline::set_viewport_scissor;
+use dioptra::gpu::recorder::{ImageUse, Recorder, Step};
 use dioptra::gpu::{
     Access, Buffer, Device, GraphicsDesc, Image, ImageDesc, Instance, InstanceConfig, Pipeline,
     PipelineLayout, Profiler, ShaderModule, ValidationCounter,
@@ -174,8 +175,14 @@ pub fn run_multiview(device: &Arc<Device>) -> Result<()> {
         profiler.begin_frame(cmd);
         // Timestamps outside the render pass: inside, each takes one query per view.
         profiler.begin(cmd, "multiview")?;
-        color.barrier(cmd, Access::Undefined, Access::ColorAttachmentWrite);
-        depth.barrier(cmd, Access::Undefined, Access::DepthAttachmentWrite);
+        Recorder::new(device).record(
+            cmd,
+            None,
+            vec![Step::transition(vec![
+                ImageUse::new(&color, Access::ColorAttachmentWrite),
+                ImageUse::new(&depth, Access::DepthAttachmentWrite),
+            ])],
+        )?;
         let color_att = [vk::RenderingAttachmentInfo::default()
             .image_view(color.array_view)
             .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
@@ -355,7 +362,14 @@ pub fn run_compute(device: &Arc<Device>) -> Result<()> {
 
     device.submit_and_wait(|cmd| {
         profiler.begin_frame(cmd);
-        dst.barrier(cmd, Access::Undefined, Access::ComputeShaderWrite);
+        Recorder::new(device).record(
+            cmd,
+            None,
+            vec![Step::transition(vec![ImageUse::new(
+                &dst,
+                Access::ComputeShaderWrite,
+            )])],
+        )?;
         profiler.begin(cmd, "layer remap")?;
         unsafe {
             device
