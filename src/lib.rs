@@ -8,6 +8,7 @@ pub mod frame_plan;
 pub mod gpu;
 pub mod optics;
 pub mod passes;
+pub mod plot_font;
 pub mod render;
 pub mod scene;
 pub mod sim;

@@ -12,7 +12,7 @@ use dioptra::gpu::context::{ContextOptions, GpuContext};
 use dioptra::gpu::recorder::{ImageUse, Recorder, Step};
 use dioptra::gpu::{Access, Image, ImageDesc};
 use dioptra::render::renderer::{FrameWork, RenderOptions, Renderer};
-use dioptra::scene::obj::load_scene;
+use dioptra::scene::load_scene;
 use std::sync::Arc;
 
 fn image(device: &Arc<dioptra::gpu::Device>, name: &str) -> Image {

@@ -6,7 +6,7 @@ use dioptra::gpu::context::ContextOptions;
 use dioptra::render::headless::render;
 use dioptra::render::renderer::RenderOptions;
 use dioptra::scene::builtin::NAMES;
-use dioptra::scene::obj::load_scene;
+use dioptra::scene::load_scene;
 use glam::Vec3;
 
 #[test]

@@ -4,7 +4,7 @@
 use dioptra::calibration::Calibration;
 use dioptra::gpu::context::{ContextOptions, GpuContext};
 use dioptra::render::renderer::{RenderOptions, Renderer};
-use dioptra::scene::obj::load_scene;
+use dioptra::scene::load_scene;
 
 #[test]
 fn texture_path_and_uploads_only_when_called_for() {

@@ -7,7 +7,7 @@ mod scene_support;
 
 use dioptra::gpu::context::{ContextOptions, GpuContext};
 use dioptra::render::renderer::{RenderOptions, Renderer};
-use dioptra::scene::obj::load_scene;
+use dioptra::scene::load_scene;
 use glam::DVec3;
 use scene_support::{pixel_ray, pixel_width_at, ray_distance, temp_dir, tiny_calibration};
 use std::io::Write;

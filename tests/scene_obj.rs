@@ -6,7 +6,8 @@ use dioptra::calibration::Calibration;
 use dioptra::gpu::context::ContextOptions;
 use dioptra::render::headless::render;
 use dioptra::render::renderer::RenderOptions;
-use dioptra::scene::obj::{load_mesh, load_model, load_scene, ObjError};
+use dioptra::scene::load_scene;
+use dioptra::scene::obj::{load_mesh, load_model, ObjError};
 use glam::Vec3;
 use std::path::{Path, PathBuf};
 

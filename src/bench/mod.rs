@@ -2,4 +2,5 @@
 
 pub mod filter;
 pub mod plot;
+pub mod report;
 pub mod simulate;

@@ -4,29 +4,14 @@
 //! Debian's `fonts-dejavu-core` (see tools/deps). Without it the plot is drawn
 //! with no text at all (lines, points and grid only) rather than failing.
 
-use super::filter::{BenchReport, BenchRow};
+use super::report::{BenchReport, BenchRow};
 use crate::optics::FilterKind;
+use crate::plot_font::font_available;
 use crate::render::output::png_rgb8;
 use anyhow::{anyhow, Result};
 use plotters::prelude::*;
-use plotters::style::FontStyle;
-use std::sync::OnceLock;
 
-pub const FONT_PATH: &str = "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf";
 pub const SIZE_PX: (u32, u32) = (1280, 800);
-
-/// Registers [`FONT_PATH`] as "sans-serif" once per process; false if it is
-/// missing or unreadable (then there is no text to draw with).
-pub fn font_available() -> bool {
-    static FONT: OnceLock<bool> = OnceLock::new();
-    *FONT.get_or_init(|| match std::fs::read(FONT_PATH) {
-        Ok(bytes) => {
-            let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-            plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_ok()
-        }
-        Err(_) => false,
-    })
-}
 
 /// The plot as PNG bytes, with text if the font is available.
 pub fn plot_png(report: &BenchReport) -> Result<Vec<u8>> {
@@ -188,7 +173,6 @@ fn draw(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bench::filter::BenchRow;
 
     fn report() -> BenchReport {
         let rows = (1..=3)

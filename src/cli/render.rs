@@ -56,7 +56,7 @@ impl std::str::FromStr for FilterArg {
 pub fn run(a: &RenderArgs) -> anyhow::Result<()> {
     crate::render::output::check_writable(&a.out)?;
     let cal = super::load_calibration(a.calibration.as_ref())?;
-    let scene = crate::scene::obj::load_scene(&a.scene)?;
+    let scene = crate::scene::load_scene(&a.scene)?;
     let options = RenderOptions {
         filter: a.filter.0,
         placement: a.placement,

@@ -98,7 +98,7 @@ fn parse_stall(s: &str) -> Result<(u64, Stall), String> {
 
 pub fn run(a: &RunArgs) -> Result<()> {
     let cal = super::load_calibration(a.calibration.as_ref())?;
-    let scene = crate::scene::obj::load_scene(&a.scene)?;
+    let scene = crate::scene::load_scene(&a.scene)?;
     if let Some(hz) = a.refresh_hz {
         if !(hz.is_finite() && hz > 0.0) {
             bail!("--refresh-hz: must be > 0, got {hz}");

@@ -14,10 +14,10 @@ use std::sync::Arc;
 
 #[repr(C)]
 #[derive(Clone, Copy)]
-struct Push {
-    size: [u32; 2],
-    layer: u32,
-    plane: u32,
+pub(crate) struct Push {
+    pub(crate) size: [u32; 2],
+    pub(crate) layer: u32,
+    pub(crate) plane: u32,
 }
 
 pub struct FilterPass {

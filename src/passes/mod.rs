@@ -13,6 +13,8 @@ pub mod scene_geometry;
 pub mod scene_objects;
 pub mod scene_pass;
 pub mod scene_textures;
+#[cfg(test)]
+mod shader_layout;
 
 pub use blit_pass::{BlitPass, SwapTarget};
 pub use copy_pass::CopyPass;

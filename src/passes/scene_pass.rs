@@ -27,13 +27,13 @@ use std::sync::Arc;
 
 #[repr(C)]
 #[derive(Clone, Copy)]
-struct ViewGpu {
-    matrix: Mat4,
+pub(crate) struct ViewGpu {
+    pub(crate) matrix: Mat4,
     /// The eye's nodal point (w unused), for the specular half vector.
-    eye_position: Vec4,
-    plane: u32,
-    eye: u32,
-    pad: [u32; 2],
+    pub(crate) eye_position: Vec4,
+    pub(crate) plane: u32,
+    pub(crate) eye: u32,
+    pub(crate) pad: [u32; 2],
 }
 
 /// Which optional paths the scene pass's fragment shader was built with.
@@ -49,18 +49,18 @@ pub struct SceneVariant {
 
 #[repr(C)]
 #[derive(Clone, Copy)]
-struct LightingGpu {
-    light_dir: Vec4,
-    light: Vec4,
-    ambient: Vec4,
+pub(crate) struct LightingGpu {
+    pub(crate) light_dir: Vec4,
+    pub(crate) light: Vec4,
+    pub(crate) ambient: Vec4,
 }
 
 #[repr(C)]
 #[derive(Clone, Copy)]
-struct Push {
-    object: u32,
-    view_base: u32,
-    fused: u32,
+pub(crate) struct Push {
+    pub(crate) object: u32,
+    pub(crate) view_base: u32,
+    pub(crate) fused: u32,
 }
 
 pub struct ScenePass {

@@ -4,11 +4,14 @@
 pub mod builtin;
 pub mod effects;
 pub mod file;
+pub mod load;
 pub mod mesh;
 pub mod obj;
 pub mod obj_error;
 pub mod spec;
 pub mod texture;
+
+pub use load::load_scene;
 
 pub use mesh::{Mesh, Vertex};
 pub use texture::Texture;

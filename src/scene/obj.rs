@@ -3,7 +3,7 @@
 pub use super::obj_error::ObjError;
 use super::texture::{self, Texture};
 use super::{Material, Mesh, Scene, Vertex};
-use anyhow::{bail, Context, Result};
+use anyhow::{Context, Result};
 use glam::{Mat4, Vec3};
 use std::path::{Path, PathBuf};
 
@@ -297,22 +297,4 @@ pub fn model_scene(path: &Path, distance_m: f32) -> Result<Scene> {
     let mut s = Scene::new(&path.display().to_string());
     add_model(&mut s, m, model, Material::plain(DEFAULT_COLOUR));
     Ok(s)
-}
-
-/// `builtin:NAME?key=value&...`, a scene file (`.toml`) or an OBJ file.
-pub fn load_scene(spec: &str) -> Result<Scene> {
-    if let Some(name) = spec.strip_prefix("builtin:") {
-        return super::builtin::from_spec(name);
-    }
-    let path = Path::new(spec);
-    if !path.exists() {
-        bail!("{spec}: scene file not found");
-    }
-    if path
-        .extension()
-        .is_some_and(|e| e.eq_ignore_ascii_case("toml"))
-    {
-        return super::file::load(path);
-    }
-    model_scene(path, 0.394)
 }

@@ -20,7 +20,7 @@ pub struct SweepPlot<'a> {
 }
 
 pub fn sweep_png(p: &SweepPlot) -> Result<Vec<u8>> {
-    let text = crate::bench::plot::font_available();
+    let text = crate::plot_font::font_available();
     let (w, h) = SIZE_PX;
     let mut rgb = vec![255u8; (w * h * 3) as usize];
     draw(p, text, &mut rgb).map_err(|e| anyhow!("drawing the sweep plot: {e}"))?;
@@ -122,7 +122,7 @@ fn draw(p: &SweepPlot, text: bool, rgb: &mut [u8]) -> Result<(), Box<dyn std::er
 /// `dioptra simulate stack`: PSNR (top) and SSIM (bottom) against
 /// accommodation, one line per labelled report (e.g. tent and box).
 pub fn stack_png(series: &[(&str, &super::stack::StackReport)]) -> Result<Vec<u8>> {
-    let text = crate::bench::plot::font_available();
+    let text = crate::plot_font::font_available();
     let (w, h) = SIZE_PX;
     let mut rgb = vec![255u8; (w * h * 3) as usize];
     draw_stack(series, text, &mut rgb).map_err(|e| anyhow!("drawing the stack plot: {e}"))?;
