@@ -373,3 +373,44 @@ fn sequential_mode_writes_a_sync_line_per_frame() {
 fn laptop() -> String {
     format!("{}/tests/data/tiny.toml", env!("CARGO_MANIFEST_DIR"))
 }
+
+/// A compositor that dies mid-run: one line naming what happened (not a
+/// flood of the Wayland library's own messages), a non-zero exit, and the
+/// statistics of the frames shown so far, marked incomplete.
+#[test]
+fn a_compositor_that_dies_ends_the_run_with_one_line() {
+    let mut w = Weston::start_sized("dies", [320, 200]);
+    let path = temp("dies");
+    let _ = std::fs::remove_file(&path);
+    let child = Command::new(env!("CARGO_BIN_EXE_dioptra"))
+        .args(["run", "--calibration", &laptop(), "--frames", "100000"])
+        .args(["--stats", path.to_str().unwrap()])
+        .env("XDG_RUNTIME_DIR", &w.runtime)
+        .env("WAYLAND_DISPLAY", &w.socket)
+        .env_remove("DISPLAY")
+        .env("DIOPTRA_VALIDATION", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Let it show frames (the refresh measurement takes about a second).
+    std::thread::sleep(Duration::from_secs(4));
+    w.child.kill().unwrap();
+    w.child.wait().unwrap();
+    let o = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "exit 0 after the compositor died");
+    assert_eq!(
+        err.trim_end().lines().count(),
+        1,
+        "not one line: {err:.2000}"
+    );
+    assert!(err.contains("lost the compositor"), "{err}");
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    assert_eq!(s["complete"], false);
+    assert!(s["error"].as_str().unwrap().contains("lost the compositor"));
+    let frames = s["frames"].as_u64().unwrap();
+    assert!(frames > 0 && frames < 100_000, "{frames} frames");
+    assert_eq!(s["per_frame"].as_array().unwrap().len() as u64, frames);
+    std::fs::remove_file(&path).ok();
+}

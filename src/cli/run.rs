@@ -198,79 +198,94 @@ pub fn run(a: &RunArgs) -> Result<()> {
         let mut records = Vec::new();
         let mut frame_loop = FrameLoop::default();
         frame_loop.unpaced = a.unpaced;
-        while a.frames.is_none_or(|n| (records.len() as u64) < n) {
-            event_loop.pump_app_events(Some(Duration::ZERO), &mut events);
-            if events.close {
-                break;
-            }
-            if let Some(e) = events.error.take() {
-                bail!(e);
-            }
-            let frame = records.len() as u64 + frame_loop.pending() as u64;
-            presenter.period_ns = pacer.period_ns();
-            if (frame as u32) < a.resize_storm {
-                let k = frame as u32;
-                let want = winit::dpi::PhysicalSize::new(320 + 37 * (k % 17), 200 + 23 * (k % 11));
-                // Wayland applies a client's own resize at once and may send no event.
-                if let Some(size) = window.request_inner_size(want) {
-                    events.size = Some(size);
-                    events.resized = true;
-                }
-            }
-            if events.resized {
-                events.resized = false;
-                let s = events.size.unwrap_or_default();
-                presenter.resized([s.width, s.height])?;
-            }
-            if !presenter.visible() {
-                // Minimised: nothing to present to; wait for the window to come back.
-                std::thread::sleep(Duration::from_millis(10));
-                continue;
-            }
-            let done = frame_loop.step(&mut pacer, &clock, &mut presenter, planes)?;
-            // The lens driver hears of a frame as it is handed over, not
-            // once it has been shown.
-            if let (Some(out), Some((plan, Some(p)))) = (sync.as_mut(), frame_loop.handed_over) {
-                writeln!(
-                    out,
-                    "{}",
-                    sync_line(plan.index, plan.target_refresh, p, &cal.planes[p].name)
-                )
-                .and_then(|_| out.flush())
-                .context("--sync-out")?;
-            }
-            for rec in done {
-                if a.frames.is_some_and(|n| records.len() as u64 >= n) {
+        // A failure mid-run (the compositor gone, the device lost) ends the
+        // run with one line, after the statistics of the frames so far.
+        let outcome = (|| -> Result<()> {
+            while a.frames.is_none_or(|n| (records.len() as u64) < n) {
+                event_loop.pump_app_events(Some(Duration::ZERO), &mut events);
+                if events.close {
                     break;
                 }
-                if a.hud {
-                    let missed: u64 = records
-                        .iter()
-                        .map(|r: &crate::display::stats::FrameRecord| r.missed as u64)
-                        .sum();
-                    eprint!(
-                        "\rframe {:>6}  period {:>6.2} ms  cpu {:>6.2} ms  gpu {:>6.2} ms  missed {:>4}   ",
-                        rec.index,
-                        pacer.period_ns() / 1e6,
-                        rec.cpu_ms,
-                        rec.gpu_ms,
-                        missed + rec.missed as u64
-                    );
+                if let Some(e) = events.error.take() {
+                    bail!(e);
                 }
-                records.push(rec);
+                let frame = records.len() as u64 + frame_loop.pending() as u64;
+                presenter.period_ns = pacer.period_ns();
+                if (frame as u32) < a.resize_storm {
+                    let k = frame as u32;
+                    let want =
+                        winit::dpi::PhysicalSize::new(320 + 37 * (k % 17), 200 + 23 * (k % 11));
+                    // Wayland applies a client's own resize at once and may send no event.
+                    if let Some(size) = window.request_inner_size(want) {
+                        events.size = Some(size);
+                        events.resized = true;
+                    }
+                }
+                if events.resized {
+                    events.resized = false;
+                    let s = events.size.unwrap_or_default();
+                    presenter.resized([s.width, s.height])?;
+                }
+                if !presenter.visible() {
+                    // Minimised: nothing to present to; wait for the window to come back.
+                    std::thread::sleep(Duration::from_millis(10));
+                    continue;
+                }
+                let done = frame_loop.step(&mut pacer, &clock, &mut presenter, planes)?;
+                // The lens driver hears of a frame as it is handed over, not
+                // once it has been shown.
+                if let (Some(out), Some((plan, Some(p)))) = (sync.as_mut(), frame_loop.handed_over)
+                {
+                    writeln!(
+                        out,
+                        "{}",
+                        sync_line(plan.index, plan.target_refresh, p, &cal.planes[p].name)
+                    )
+                    .and_then(|_| out.flush())
+                    .context("--sync-out")?;
+                }
+                for rec in done {
+                    if a.frames.is_some_and(|n| records.len() as u64 >= n) {
+                        break;
+                    }
+                    if a.hud {
+                        let missed: u64 = records
+                            .iter()
+                            .map(|r: &crate::display::stats::FrameRecord| r.missed as u64)
+                            .sum();
+                        eprint!(
+                            "\rframe {:>6}  period {:>6.2} ms  cpu {:>6.2} ms  gpu {:>6.2} ms  missed {:>4}   ",
+                            rec.index,
+                            pacer.period_ns() / 1e6,
+                            rec.cpu_ms,
+                            rec.gpu_ms,
+                            missed + rec.missed as u64
+                        );
+                    }
+                    records.push(rec);
+                }
             }
-        }
+            Ok(())
+        })();
+
         if a.hud {
             eprintln!();
         }
         let stats = RunStats::new(&records, pacer.period_ns(), feedback_kind, a.sequential);
-        println!(
-            "{}; swapchain (re)created {} times",
-            stats.one_line(),
-            presenter.recreated
-        );
+        if outcome.is_ok() {
+            println!(
+                "{}; swapchain (re)created {} times",
+                stats.one_line(),
+                presenter.recreated
+            );
+        }
         if let Some(path) = &a.stats {
             let mut json = serde_json::to_value(&stats)?;
+            // Incomplete: the run ended early on an error, named here.
+            json["complete"] = outcome.is_ok().into();
+            if let Err(e) = &outcome {
+                json["error"] = format!("{e:#}").into();
+            }
             json["device"] = ctx.device.info().name.clone().into();
             json["nominal_refresh_hz"] = nominal_hz.into();
             json["measured_refresh_ms"] = measured.map(|p| p / 1e6).into();
@@ -283,6 +298,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
             std::fs::rename(&tmp, path)
                 .with_context(|| format!("{}: cannot write", path.display()))?;
         }
+        outcome?;
         records
     };
     let _ = clock.now_ns();

@@ -104,7 +104,7 @@ impl PresentationFeedback {
 
     /// What has arrived since the last call, without blocking.
     pub fn poll(&mut self) -> Result<Vec<FrameFeedback>> {
-        self.conn.flush().context("wayland flush")?;
+        self.conn.flush().map_err(lost)?;
         if let Some(guard) = self.queue.prepare_read() {
             match guard.read() {
                 Ok(_) => {}
@@ -198,5 +198,20 @@ impl Drop for PresentationFeedback {
     fn drop(&mut self) {
         self.presentation.destroy();
         let _ = self.conn.flush();
+    }
+}
+
+/// A Wayland error as one line: a broken connection is the compositor gone.
+fn lost(e: wayland_client::backend::WaylandError) -> anyhow::Error {
+    match &e {
+        wayland_client::backend::WaylandError::Io(io)
+            if matches!(
+                io.kind(),
+                std::io::ErrorKind::BrokenPipe | std::io::ErrorKind::ConnectionReset
+            ) =>
+        {
+            anyhow::anyhow!("lost the compositor: its Wayland connection closed ({io})")
+        }
+        _ => anyhow::anyhow!("wayland: {e}"),
     }
 }
