@@ -3,6 +3,7 @@
 pub mod bench;
 pub mod calibration;
 pub mod cli;
+pub mod decompose;
 pub mod display;
 pub mod gpu;
 pub mod optics;

@@ -186,10 +186,21 @@ fn retina_combines_planes_in_angle() {
     let g = stack.grid;
     assert!((g.arcmin_per_px - 0.80).abs() < 0.01, "{g:?}");
     assert!(stack.planes[1].empty && !stack.planes[0].empty);
-    let o = RetinaOptions::new(1e-6, 2.5);
+    let mut o = RetinaOptions::new(1e-6, 2.5);
+    // The frequency engine (the default) skips the empty layer too.
+    let (freq, reports) = retina::retinal_image(&stack, &o).unwrap();
+    let methods: Vec<&str> = reports.iter().map(|r| r.method.as_str()).collect();
+    assert_eq!(methods, ["frequency", "empty", "frequency"]);
+    o.engine = retina::Engine::Spatial;
     let (img, reports) = retina::retinal_image(&stack, &o).unwrap();
     let methods: Vec<&str> = reports.iter().map(|r| r.method.as_str()).collect();
     assert_eq!(methods, ["copy", "empty", "copy"]);
+    // Blur under half a pixel: both engines give the layers unchanged.
+    for (p, q) in freq.px.iter().zip(&img.px) {
+        for c in 0..3 {
+            assert!((p[c] - q[c]).abs() < 1e-5, "{p:?} {q:?}");
+        }
+    }
     let row = g.height / 2;
     let peak = |c: usize| {
         (0..g.width)
@@ -219,22 +230,23 @@ fn retina_uniform_layer() {
     let cal = retina::render_calibration(&dir).unwrap();
     let stack = retina::load_eye(&dir, &cal, 0).unwrap();
     let g = stack.grid;
-    let (img, rep) =
-        retina::retinal_image(&stack, &RetinaOptions::new(4.0, stack.planes[0].diopters)).unwrap();
-    assert_eq!(rep[0].method, "copy");
-    let c = img.get(g.width / 2, g.height / 2);
-    assert!((c[0] - 0.25).abs() < 1e-4 && (c[1] - 0.5).abs() < 1e-4);
-    // Defocus by 0.25 D: about 3.4 arcmin (4 px) blur.
-    let (img, rep) = retina::retinal_image(
-        &stack,
-        &RetinaOptions::new(4.0, stack.planes[0].diopters - 0.25),
-    )
-    .unwrap();
-    assert_eq!(rep[0].method, "direct");
-    let c = img.get(g.width / 2, g.height / 2);
-    assert!((c[1] - 0.5).abs() < 1e-4, "{c:?}");
-    assert!(img.get(0, 0)[1] < 0.4);
-    assert!(finite(&img));
+    for engine in [retina::Engine::Spatial, retina::Engine::Frequency] {
+        let spatial = engine == retina::Engine::Spatial;
+        let mut o = RetinaOptions::new(4.0, stack.planes[0].diopters);
+        o.engine = engine;
+        let (img, rep) = retina::retinal_image(&stack, &o).unwrap();
+        assert_eq!(rep[0].method, if spatial { "copy" } else { "frequency" });
+        let c = img.get(g.width / 2, g.height / 2);
+        assert!((c[0] - 0.25).abs() < 1e-4 && (c[1] - 0.5).abs() < 1e-4);
+        // Defocus by 0.25 D: about 3.4 arcmin (4 px) blur.
+        o.accommodation_d = stack.planes[0].diopters - 0.25;
+        let (img, rep) = retina::retinal_image(&stack, &o).unwrap();
+        assert_eq!(rep[0].method, if spatial { "direct" } else { "frequency" });
+        let c = img.get(g.width / 2, g.height / 2);
+        assert!((c[1] - 0.5).abs() < 1e-4, "{c:?}");
+        assert!(img.get(0, 0)[1] < 0.4);
+        assert!(finite(&img));
+    }
     let _ = std::fs::remove_dir_all(&dir);
 }
 

@@ -26,6 +26,9 @@ pub struct SimulateBenchArgs {
     /// Time skipped convolutions on the full grid (default: on a crop, scaled).
     #[arg(long)]
     pub measure_skips: bool,
+    /// The engine of the focal-stack rows (the comparison runs both).
+    #[arg(long, value_enum, default_value = "frequency")]
+    pub engine: crate::cli::simulate::EngineArg,
 }
 
 #[derive(Args, Debug)]
@@ -63,21 +66,56 @@ pub fn run(c: &BenchCommand) -> anyhow::Result<()> {
             } else {
                 crate::sim::retina::SkipTiming::Estimate
             };
-            let rows = crate::bench::simulate::run(&a.out, a.from.as_deref(), a.states, skip)?;
-            println!("scene\tgrid\tdisplay ms/state\treference ms/state\tskipped\tsaved ms/state");
+            let (rows, c) = crate::bench::simulate::run(
+                &a.out,
+                a.from.as_deref(),
+                a.states,
+                skip,
+                a.engine.engine(),
+            )?;
+            println!("scene\tengine\tgrid\tdisplay ms/state\treference ms/state\ttransforms ms\tskipped\tsaved ms/state");
             for r in &rows {
                 println!(
-                    "{}\t{}x{}\t{:.1}\t{:.1}\t{}/{}\t{:.1}",
+                    "{}\t{}\t{}x{}\t{:.1}\t{:.1}\t{:.1}\t{}/{}\t{:.1}",
                     r.scene,
+                    r.engine,
                     r.grid[0],
                     r.grid[1],
                     r.display_ms_per_state,
                     r.reference_ms_per_state,
+                    r.transform_ms,
                     r.skipped_pairs,
                     r.total_pairs,
                     r.saved_ms_per_state
                 );
             }
+            println!(
+                "\n{}: grid {} x {}, {} planes, states {:?} D (one run, same inputs)",
+                c.scene, c.grid[0], c.grid[1], c.planes, c.states_d
+            );
+            println!("display image\tms/state (median)\tsetup ms\tRMS error\tmax error (luminance, vs 64x64-supersampled disc)");
+            for d in &c.display {
+                let e = d.error.unwrap_or_default();
+                println!(
+                    "{}\t{:.1}\t{:.0}\t{:.2e}\t{:.2e}",
+                    d.what, d.ms_per_state, d.setup_ms, e.rms, e.max
+                );
+            }
+            for d in &c.reference {
+                println!(
+                    "reference, {}\t{:.1}\t{:.0}",
+                    d.what, d.ms_per_state, d.setup_ms
+                );
+            }
+            let x = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.1}x"));
+            println!(
+                "SciPy / frequency: {} (luminance), {} (RGB); spatial / frequency (RGB): {:.1}x; reference spatial / frequency: {:.1}x; SciPy {}",
+                x(c.scipy_over_frequency_y),
+                x(c.scipy_over_frequency_rgb),
+                c.spatial_over_frequency_rgb,
+                c.reference_spatial_over_frequency,
+                c.scipy_note
+            );
             println!(
                 "wrote {}",
                 a.out.join("bench-simulate.{json,csv}").display()

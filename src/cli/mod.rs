@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod calibration;
+pub mod decompose;
 pub mod info;
 pub mod render;
 pub mod run;
@@ -41,6 +42,9 @@ pub enum Command {
     /// Retinal-image simulation: apparent focus, retinal images.
     #[command(subcommand)]
     Simulate(simulate::SimulateCommand),
+    /// The optimal decomposition: plane images by least squares on the
+    /// retinal images over accommodation states, from a render's layers.
+    Decompose(decompose::DecomposeArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -52,6 +56,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Run(a) => run::run(&a),
         Command::Bench(c) => bench::run(&c),
         Command::Simulate(c) => simulate::run(&c),
+        Command::Decompose(a) => decompose::run(&a),
     }
 }
 

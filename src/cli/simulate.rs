@@ -31,6 +31,10 @@ pub struct StackArgs {
     /// A second render of the same scene (e.g. with --filter box), compared the same way.
     #[arg(long)]
     pub compare_box: Option<PathBuf>,
+    /// More outputs of the same scene (another filter, a `dioptra decompose`
+    /// output), scored the same way and printed side by side; repeatable.
+    #[arg(long)]
+    pub compare: Vec<PathBuf>,
     #[arg(long, default_value_t = 9)]
     pub states: usize,
     #[arg(long, value_enum, default_value = "left")]
@@ -49,6 +53,8 @@ pub struct StackArgs {
     /// Time each skipped convolution on the full grid (default: on a crop, scaled).
     #[arg(long)]
     pub measure_skips: bool,
+    #[arg(long, value_enum, default_value = "frequency")]
+    pub engine: EngineArg,
     /// Folder for stack.json and stack.png (default: no files).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -103,6 +109,24 @@ pub enum EyeArg {
     Right,
 }
 
+/// The optics engine: `frequency` (layers transformed once, the analytic
+/// OTF per state) or `spatial` (disc kernels per plane and state, the
+/// independent reference).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum EngineArg {
+    Spatial,
+    Frequency,
+}
+
+impl EngineArg {
+    pub fn engine(self) -> retina::Engine {
+        match self {
+            EngineArg::Spatial => retina::Engine::Spatial,
+            EngineArg::Frequency => retina::Engine::Frequency,
+        }
+    }
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum MethodArg {
     Auto,
@@ -131,7 +155,10 @@ pub struct RetinaArgs {
     pub diffraction: bool,
     #[arg(long, default_value_t = 555.0)]
     pub wavelength_nm: f64,
-    /// Convolution method (auto: direct for small kernels, FFT for large).
+    #[arg(long, value_enum, default_value = "frequency")]
+    pub engine: EngineArg,
+    /// Convolution method of the spatial engine (auto: direct for small
+    /// kernels, FFT for large).
     #[arg(long, value_enum, default_value = "auto")]
     pub method: MethodArg,
     /// The retinal image: linear 16-bit RGB PNG on the common angular grid.
@@ -309,6 +336,7 @@ fn retina_cmd(a: &RetinaArgs) -> Result<()> {
     } else {
         retina::SkipTiming::Estimate
     };
+    o.engine = a.engine.engine();
     let (img, reports) = retina::retinal_image(&stack, &o)?;
     // The work itself: the time spent estimating skips is not in `ms`.
     let blur_ms = reports.iter().map(|r| r.ms).sum::<f64>();
@@ -324,6 +352,7 @@ fn retina_cmd(a: &RetinaArgs) -> Result<()> {
                 "accommodation_d": a.accommodation_d,
                 "pupil_mm": a.pupil_mm,
                 "planes": reports,
+                "engine": o.engine,
                 "load_ms": load_ms,
                 "blur_ms": blur_ms,
                 "skipped": {
@@ -347,6 +376,7 @@ fn retina_cmd(a: &RetinaArgs) -> Result<()> {
                     "copied (blur under half a pixel), saved ~{:.1} ms",
                     r.saved_ms
                 ),
+                "frequency" => "frequency engine (transforms shared over planes)".to_string(),
                 m => format!("{m} convolution"),
             };
             println!(
@@ -388,6 +418,7 @@ fn stack_cmd(a: &StackArgs) -> Result<()> {
         } else {
             retina::SkipTiming::Estimate
         },
+        engine: a.engine.engine(),
     };
     let one = |dir: &Path| -> Result<stack::StackReport> {
         let cal = match &a.calibration {
@@ -396,15 +427,15 @@ fn stack_cmd(a: &StackArgs) -> Result<()> {
         };
         stack::run_stack(dir, &cal, eye, &o)
     };
-    let main = one(&a.from)?;
-    let other = match &a.compare_box {
-        Some(d) => Some(one(d)?),
-        None => None,
-    };
-    let mut runs = vec![(a.from.display().to_string(), &main)];
-    if let (Some(d), Some(r)) = (&a.compare_box, &other) {
-        runs.push((d.display().to_string(), r));
-    }
+    let mut dirs = vec![a.from.clone()];
+    dirs.extend(a.compare_box.iter().cloned());
+    dirs.extend(a.compare.iter().cloned());
+    let reports: Vec<stack::StackReport> = dirs.iter().map(|d| one(d)).collect::<Result<_>>()?;
+    let runs: Vec<(String, &stack::StackReport)> = dirs
+        .iter()
+        .map(|d| d.display().to_string())
+        .zip(&reports)
+        .collect();
     let json = serde_json::json!({
         "runs": runs.iter().map(|(d, r)| {
             let mut v = serde_json::to_value(r).unwrap_or_default();
@@ -418,7 +449,7 @@ fn stack_cmd(a: &StackArgs) -> Result<()> {
         write_file(&out.join("stack.json"), &serde_json::to_vec_pretty(&json)?)?;
         let labels: Vec<String> = runs
             .iter()
-            .map(|(d, r)| format!("{} filter ({d})", r.filter))
+            .map(|(d, r)| format!("{} ({d})", r.filter))
             .collect();
         let series: Vec<(&str, &stack::StackReport)> = labels
             .iter()
@@ -434,35 +465,107 @@ fn stack_cmd(a: &StackArgs) -> Result<()> {
         println!("{json}");
         return Ok(());
     }
-    for (d, r) in &runs {
-        println!(
-            "{d}: {} eye, {} filter, {} mm pupil, grid {} x {} at {:.3} arcmin/px, median depth {:.3} D, {} reference slice(s)",
-            r.eye, r.filter, r.pupil_mm, r.grid.width, r.grid.height, r.grid.arcmin_per_px, r.median_d, r.slices_d.len()
-        );
-        println!("  accom_D  PSNR_dB   SSIM    contrast display/reference at 2 4 8 16 cpd      display_ms reference_ms");
-        for s in &r.states {
-            let c: Vec<String> = s
-                .contrast
-                .iter()
-                .map(|c| format!("{:.2}/{:.2}", c.display, c.reference))
-                .collect();
-            println!(
-                "  {:7.3} {:8.2} {:7.4}  {}  {:9.1} {:9.1}",
-                s.accommodation_d,
-                s.psnr_db,
-                s.ssim,
-                c.join(" "),
-                s.display_ms,
-                s.reference_ms
-            );
-        }
-        println!(
-            "  skipped {} of {} (plane, state) pairs, saving ~{:.1} ms ({})",
-            r.skipped_pairs, r.total_pairs, r.saved_ms, r.skip_timing
-        );
-    }
+    print!("{}", side_by_side(&runs));
     if let Some(out) = &a.out {
         println!("wrote {}", out.join("stack.{json,png}").display());
     }
     Ok(())
+}
+
+/// The runs' scores side by side, one row per accommodation state (rows
+/// are matched by state; a run without that state shows "-").
+pub fn side_by_side(runs: &[(String, &crate::sim::stack::StackReport)]) -> String {
+    use std::fmt::Write as _;
+    let mut t = String::new();
+    for (k, (d, r)) in runs.iter().enumerate() {
+        let _ = writeln!(
+            t,
+            "[{k}] {}: {d}: {} eye, {} engine, {} mm pupil, grid {} x {} at {:.3} arcmin/px, median depth {:.3} D, {} reference slice(s)",
+            r.filter, r.eye, r.engine.name(), r.pupil_mm, r.grid.width, r.grid.height, r.grid.arcmin_per_px, r.median_d, r.slices_d.len()
+        );
+        let n = r.states.len().max(1) as f64;
+        let _ = writeln!(
+            t,
+            "    {:.1} ms per state for the display, {:.1} for the reference ({:.0} ms transforms once); skipped {} of {} (plane, state) pairs",
+            r.states.iter().map(|s| s.display_ms).sum::<f64>() / n,
+            r.states.iter().map(|s| s.reference_ms).sum::<f64>() / n,
+            r.transform_ms,
+            r.skipped_pairs,
+            r.total_pairs
+        );
+        if let Some(dc) = &r.decomposition {
+            let _ = writeln!(
+                t,
+                "    decomposition: {} iterations, {:.0} ms per iteration, {:.0} ms; fit PSNR {:.2} -> {:.2} dB over states {:?} D",
+                dc.iterations, dc.ms_per_iteration, dc.solve_ms, dc.fit_psnr_start_db, dc.fit_psnr_db, dc.fit_states_d
+            );
+        }
+    }
+    let Some((_, first)) = runs.first() else {
+        return t;
+    };
+    let names: Vec<String> = runs.iter().map(|(_, r)| r.filter.clone()).collect();
+    let col = |v: Option<f64>, prec: usize| match v {
+        Some(x) => format!("{x:>9.prec$}"),
+        None => format!("{:>9}", "-"),
+    };
+    let find = |r: &crate::sim::stack::StackReport, a: f64| {
+        r.states
+            .iter()
+            .find(|s| (s.accommodation_d - a).abs() < 1e-9)
+            .cloned()
+    };
+    let head: Vec<String> = names.iter().map(|n| format!("{n:>9}")).collect();
+    let _ = writeln!(
+        t,
+        "  accom_D | PSNR_dB {} | SSIM {}",
+        head.join(" "),
+        head.join(" ")
+    );
+    for s in &first.states {
+        let a = s.accommodation_d;
+        let p: Vec<String> = runs
+            .iter()
+            .map(|(_, r)| col(find(r, a).map(|x| x.psnr_db), 2))
+            .collect();
+        let q: Vec<String> = runs
+            .iter()
+            .map(|(_, r)| col(find(r, a).map(|x| x.ssim), 4))
+            .collect();
+        let _ = writeln!(
+            t,
+            "  {a:7.3} |         {} |      {}",
+            p.join(" "),
+            q.join(" ")
+        );
+    }
+    let _ = writeln!(
+        t,
+        "  contrast at 2/4/8/16 cpd: {} | real target",
+        names.join(" | ")
+    );
+    for s in &first.states {
+        let a = s.accommodation_d;
+        let mut cells: Vec<String> = runs
+            .iter()
+            .map(|(_, r)| match find(r, a) {
+                Some(x) => x
+                    .contrast
+                    .iter()
+                    .map(|c| format!("{:.2}", c.display))
+                    .collect::<Vec<_>>()
+                    .join("/"),
+                None => "-".into(),
+            })
+            .collect();
+        cells.push(
+            s.contrast
+                .iter()
+                .map(|c| format!("{:.2}", c.reference))
+                .collect::<Vec<_>>()
+                .join("/"),
+        );
+        let _ = writeln!(t, "  {a:7.3} | {}", cells.join(" | "));
+    }
+    t
 }

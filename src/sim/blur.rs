@@ -93,8 +93,8 @@ pub struct DiscKernel {
 const SUPERSAMPLE: usize = 16;
 
 /// Area of the disc of radius r (centred at 0) inside the unit pixel centred
-/// at (dx, dy).
-fn coverage(r: f64, dx: i64, dy: i64) -> f64 {
+/// at (dx, dy), with n x n samples across a rim pixel.
+fn coverage_n(r: f64, dx: i64, dy: i64, n: usize) -> f64 {
     let (ax, ay) = ((dx.abs() as f64), (dy.abs() as f64));
     let near = (ax - 0.5).max(0.0).hypot((ay - 0.5).max(0.0));
     if near >= r {
@@ -105,7 +105,6 @@ fn coverage(r: f64, dx: i64, dy: i64) -> f64 {
         return 1.0;
     }
     let r2 = r * r;
-    let n = SUPERSAMPLE;
     let mut inside = 0usize;
     for j in 0..n {
         let y = dy as f64 - 0.5 + (j as f64 + 0.5) / n as f64;
@@ -127,6 +126,13 @@ impl DiscKernel {
 
     /// A disc of `radius` pixels (> 0, finite), cropped to `max_kx`, `max_ky`.
     pub fn new(radius: f64, max_kx: usize, max_ky: usize) -> Self {
+        Self::supersampled(radius, max_kx, max_ky, SUPERSAMPLE)
+    }
+
+    /// [`DiscKernel::new`] with `n` x `n` samples per rim pixel (the
+    /// accuracy reference uses 64), normalised by the same sampled sum over
+    /// the whole disc, so that a blur preserves total light.
+    pub fn supersampled(radius: f64, max_kx: usize, max_ky: usize, n: usize) -> Self {
         assert!(radius.is_finite() && radius > 0.0, "radius {radius}");
         let k = Self::half_size(radius) as i64;
         let (kx, ky) = ((k as usize).min(max_kx), (k as usize).min(max_ky));
@@ -134,13 +140,13 @@ impl DiscKernel {
         // are summed but not stored; within a row, interior pixels in bulk).
         let mut total = 0.0;
         for dy in -k..=k {
-            total += row_sum(radius, dy, k);
+            total += row_sum(radius, dy, k, n);
         }
         let (w, h) = (2 * kx + 1, 2 * ky + 1);
         let mut weights = vec![0.0; w * h];
         for (j, dy) in (-(ky as i64)..=ky as i64).enumerate() {
             for (i, dx) in (-(kx as i64)..=kx as i64).enumerate() {
-                weights[j * w + i] = coverage(radius, dx, dy) / total;
+                weights[j * w + i] = coverage_n(radius, dx, dy, n) / total;
             }
         }
         DiscKernel {
@@ -157,7 +163,7 @@ impl DiscKernel {
 }
 
 /// Sum of coverage over the row dy of a disc with half-size k.
-fn row_sum(r: f64, dy: i64, k: i64) -> f64 {
+fn row_sum(r: f64, dy: i64, k: i64, n: usize) -> f64 {
     let ay = dy.abs() as f64;
     // Pixels with |dx| <= full are wholly inside.
     let full_sq = r * r - (ay + 0.5) * (ay + 0.5);
@@ -174,7 +180,7 @@ fn row_sum(r: f64, dy: i64, k: i64) -> f64 {
         0
     };
     for dx in start..=k {
-        let c = coverage(r, dx, dy);
+        let c = coverage_n(r, dx, dy, n);
         s += if dx == 0 { c } else { 2.0 * c };
     }
     s
@@ -276,6 +282,12 @@ fn blur_disc_inner(
         _ => fft(img, kernel.as_ref(), mtf),
     };
     Blurred { image, method }
+}
+
+/// `img` convolved with `k` by the f64 FFT path (zero outside): the
+/// accuracy reference's convolution, whatever the kernel's size.
+pub fn convolve_kernel(img: &Rgb, k: &DiscKernel) -> Rgb {
+    fft(img, Some(k), None)
 }
 
 fn direct(img: &Rgb, k: &DiscKernel) -> Rgb {
@@ -435,7 +447,7 @@ mod tests {
             assert!((s - 1.0).abs() < 1e-12, "r {r}: {s}");
             // The disc's area, to supersampling accuracy.
             let area: f64 = (0..=2 * k.ky as i64)
-                .map(|j| row_sum(r, j - k.ky as i64, k.kx as i64))
+                .map(|j| row_sum(r, j - k.ky as i64, k.kx as i64, SUPERSAMPLE))
                 .sum();
             let tol = if r < 1.0 { 0.05 } else { 0.01 };
             assert!(

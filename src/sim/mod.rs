@@ -3,15 +3,20 @@
 //!
 //! - [`otf`]: defocus and diffraction transfer functions, the summed OTF of a
 //!   depth-filtered stack and its apparent focal distance;
-//! - [`blur`]: disc-PSF convolution (direct or FFT);
+//! - [`blur`]: disc-PSF convolution (direct or FFT): the spatial engine;
+//! - [`frequency`], [`spectral`]: the frequency engine (layers transformed
+//!   once, the analytic disc OTF per accommodation state);
 //! - [`retina`]: a `dioptra render` output resampled onto one angular grid and
 //!   summed over planes, each blurred by its own defocus.
 
+pub mod accuracy;
 pub mod bessel;
 pub mod blur;
+pub mod frequency;
 pub mod otf;
 pub mod plot;
 pub mod retina;
+pub mod spectral;
 pub mod stack;
 
 pub use otf::{apparent_focus, ApparentFocus, Eye, SimError, WeightedPlanes};

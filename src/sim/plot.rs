@@ -119,6 +119,21 @@ fn draw(p: &SweepPlot, text: bool, rgb: &mut [u8]) -> Result<(), Box<dyn std::er
     Ok(())
 }
 
+/// The data's range padded by a tenth of it each side (at least `min_pad`);
+/// (0, 1) without finite data.
+pub fn data_range(v: impl Iterator<Item = f64>, min_pad: f64) -> (f64, f64) {
+    let (lo, hi) = v
+        .filter(|x| x.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+            (a.min(x), b.max(x))
+        });
+    if !(lo <= hi) {
+        return (0.0, 1.0);
+    }
+    let pad = (0.1 * (hi - lo)).max(min_pad);
+    (lo - pad, hi + pad)
+}
+
 /// `dioptra simulate stack`: PSNR (top) and SSIM (bottom) against
 /// accommodation, one line per labelled report (e.g. tent and box).
 pub fn stack_png(series: &[(&str, &super::stack::StackReport)]) -> Result<Vec<u8>> {
@@ -157,12 +172,8 @@ fn draw_stack(
     ];
     for (panel, which) in panels.iter().zip([0, 1]) {
         let val = |s: &super::stack::StateResult| if which == 0 { s.psnr_db } else { s.ssim };
-        let (y_lo, y_hi) = if which == 0 {
-            let hi = all().map(val).fold(0.0f64, f64::max);
-            (0.0, (hi * 1.1).max(10.0))
-        } else {
-            (all().map(val).fold(0.0f64, f64::min).min(0.0), 1.05)
-        };
+        // Scaled to the data, so that a 1 dB difference is visible.
+        let (y_lo, y_hi) = data_range(all().map(val), if which == 0 { 0.5 } else { 0.005 });
         let mut b = ChartBuilder::on(panel);
         b.margin(15);
         if text {

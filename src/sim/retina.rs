@@ -308,6 +308,27 @@ pub fn load_eye(dir: &Path, cal: &Calibration, eye: usize) -> Result<EyeStack> {
     })
 }
 
+/// Which optics engine computes retinal images.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Engine {
+    /// Per-plane disc kernels, direct or FFT ([`super::blur`]): the
+    /// independent reference.
+    Spatial,
+    /// Layers transformed once, the analytic OTF per state
+    /// ([`super::frequency`], [`super::spectral`]).
+    Frequency,
+}
+
+impl Engine {
+    pub fn name(self) -> &'static str {
+        match self {
+            Engine::Spatial => "spatial",
+            Engine::Frequency => "frequency",
+        }
+    }
+}
+
 /// Optics of the simulated eye for an image.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RetinaOptions {
@@ -318,6 +339,7 @@ pub struct RetinaOptions {
     pub choice: Choice,
     /// How the time saved by skips is found.
     pub skip_timing: SkipTiming,
+    pub engine: Engine,
 }
 
 /// How [`retinal_image`] finds what a skip saved.
@@ -391,6 +413,7 @@ impl RetinaOptions {
             wavelength_m: DEFAULT_WAVELENGTH_M,
             choice: Choice::Auto,
             skip_timing: SkipTiming::Estimate,
+            engine: Engine::Frequency,
         }
     }
 }
@@ -425,13 +448,40 @@ pub fn blur_arcmin(pupil_m: f64, dd: f64) -> f64 {
     pupil_m * dd.abs() / ARCMIN
 }
 
-/// The retinal image of a stack for one accommodation state.
+/// The retinal image of a stack for one accommodation state, by the
+/// options' engine (the frequency engine's layer transforms are counted in
+/// the first lit plane's ms).
 pub fn retinal_image(stack: &EyeStack, o: &RetinaOptions) -> Result<(Rgb, Vec<PlaneReport>)> {
     if !(o.pupil_m.is_finite() && o.pupil_m >= 0.0) {
         bail!("pupil must be finite and >= 0, got {} mm", o.pupil_m * 1e3);
     }
     if !o.accommodation_d.is_finite() {
         bail!("accommodation must be finite, got {} D", o.accommodation_d);
+    }
+    if o.engine == Engine::Frequency {
+        use super::spectral::{max_blur_px, plan_for, to_rgb, Channels, SpectralEye};
+        let g = &stack.grid;
+        let t0 = Instant::now();
+        let diopters: Vec<f64> = stack.planes.iter().map(|p| p.diopters).collect();
+        let plan = plan_for(
+            g,
+            max_blur_px(g, o.pupil_m, &diopters, &[o.accommodation_d]),
+        );
+        let diffraction = o.diffraction.then_some((o.pupil_m, o.wavelength_m));
+        let eye = SpectralEye::new(stack, plan, Channels::Rgb, diffraction);
+        let setup_ms = t0.elapsed().as_secs_f64() * 1e3;
+        let t1 = Instant::now();
+        let (ch, mut reports) = eye.retinal(o.pupil_m, o.accommodation_d);
+        let state_ms = t1.elapsed().as_secs_f64() * 1e3;
+        // Setup and the inverse transforms go to the lit planes, evenly.
+        let lit: Vec<usize> = (0..reports.len())
+            .filter(|&i| reports[i].method != "empty")
+            .collect();
+        let plane_ms: f64 = reports.iter().map(|r| r.ms).sum();
+        for &i in &lit {
+            reports[i].ms += (setup_ms + state_ms - plane_ms).max(0.0) / lit.len() as f64;
+        }
+        return Ok((to_rgb(g.width, g.height, &ch), reports));
     }
     let g = &stack.grid;
     let mut sum = Rgb::new(g.width, g.height);

@@ -35,7 +35,8 @@
 
 use super::blur::{blur_disc, Choice, Rgb};
 use super::otf::{response, Eye, WeightedPlanes};
-use super::retina::{self, AngularGrid, EyeStack, PlaneReport, RetinaOptions, SkipTiming};
+use super::retina::{self, AngularGrid, Engine, EyeStack, PlaneReport, RetinaOptions, SkipTiming};
+use super::spectral::{max_blur_px, plan_for, Channels, SpectralEye, SpectralReference};
 use crate::calibration::{Calibration, EYE_NAMES};
 use crate::optics::FilterKind;
 use anyhow::{bail, Context, Result};
@@ -325,12 +326,17 @@ pub struct StateResult {
 pub struct StackReport {
     pub eye: String,
     pub filter: String,
+    /// For a `dioptra decompose` output: its solve, from decompose.json.
+    pub decomposition: Option<DecompositionSummary>,
     pub grid: AngularGrid,
     pub pupil_mm: f64,
     pub planes_d: Vec<f64>,
     pub median_d: f64,
     pub slices_d: Vec<f64>,
     pub load_ms: f64,
+    pub engine: Engine,
+    /// Frequency engine: transforming the layers and reference slices once (ms).
+    pub transform_ms: f64,
     pub states: Vec<StateResult>,
     /// (plane, state) pairs of the display skipped (empty layer or blur under
     /// half a pixel), of all pairs, and the time that saved.
@@ -352,6 +358,7 @@ pub struct StackOptions {
     pub max_slices: usize,
     pub choice: Choice,
     pub skip_timing: SkipTiming,
+    pub engine: Engine,
 }
 
 impl Default for StackOptions {
@@ -363,6 +370,7 @@ impl Default for StackOptions {
             max_slices: 12,
             choice: Choice::Auto,
             skip_timing: SkipTiming::Estimate,
+            engine: Engine::Frequency,
         }
     }
 }
@@ -397,6 +405,49 @@ pub fn render_filter(dir: &Path) -> Result<Option<FilterKind>> {
     }
 }
 
+/// The "filter" string of a render's timing.json ("tent" if absent).
+pub fn render_filter_name(dir: &Path) -> Result<String> {
+    let path = dir.join("timing.json");
+    let text = std::fs::read_to_string(&path)
+        .with_context(|| format!("{}: cannot read", path.display()))?;
+    let v: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", path.display()))?;
+    Ok(v["filter"].as_str().unwrap_or("tent").to_string())
+}
+
+/// What a decomposed folder's decompose.json says about one eye's solve.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DecompositionSummary {
+    pub iterations: usize,
+    pub solve_ms: f64,
+    pub ms_per_iteration: f64,
+    /// Retinal PSNR over the fit states (RGB) at the start and at the end.
+    pub fit_psnr_start_db: f64,
+    pub fit_psnr_db: f64,
+    pub fit_states_d: Vec<f64>,
+}
+
+fn decomposition_summary(dir: &Path, eye: usize) -> Option<DecompositionSummary> {
+    let text = std::fs::read_to_string(dir.join("decompose.json")).ok()?;
+    let v: serde_json::Value = serde_json::from_str(&text).ok()?;
+    let e = &v["eyes"][eye];
+    let it = e["iterations"].as_array()?;
+    let n = it.len().saturating_sub(1);
+    let solve_ms = e["solve_ms"].as_f64()?;
+    Some(DecompositionSummary {
+        iterations: n,
+        solve_ms,
+        ms_per_iteration: solve_ms / n.max(1) as f64,
+        fit_psnr_start_db: it.first()?["psnr_db"].as_f64()?,
+        fit_psnr_db: it.last()?["psnr_db"].as_f64()?,
+        fit_states_d: v["states_d"]
+            .as_array()?
+            .iter()
+            .filter_map(|x| x.as_f64())
+            .collect(),
+    })
+}
+
 /// The whole comparison for one eye of a render output.
 pub fn run_stack(
     dir: &Path,
@@ -410,7 +461,8 @@ pub fn run_stack(
     if o.states == 0 {
         bail!("--states: need at least 1");
     }
-    let filter = render_filter(dir)?;
+    let optimal = render_filter_name(dir)? == "optimal";
+    let filter = if optimal { None } else { render_filter(dir)? };
     let t0 = Instant::now();
     let stack = retina::load_eye(dir, cal, eye)?;
     let reference = load_reference(dir, cal, eye, &stack)?;
@@ -433,6 +485,19 @@ pub fn run_stack(
     lit.sort_by(|a, b| a.total_cmp(b));
     let median_d = lit.get(lit.len() / 2).copied().unwrap_or(0.0);
     let weighted = match filter {
+        _ if optimal => {
+            // No per-depth weights: each plane's share of the light.
+            let y: Vec<f64> = stack
+                .planes
+                .iter()
+                .map(|p| luminance(&p.image).iter().sum::<f64>())
+                .collect();
+            let total: f64 = y.iter().sum::<f64>().max(1e-30);
+            WeightedPlanes {
+                diopters: planes_d.clone(),
+                weights: y.iter().map(|v| v / total).collect(),
+            }
+        }
         Some(k) => WeightedPlanes::filtered(&cal.plane_stack(), k, median_d)?,
         None => WeightedPlanes {
             diopters: planes_d.clone(),
@@ -445,20 +510,62 @@ pub fn run_stack(
     };
     let mut states = Vec::new();
     let (mut skipped, mut saved, mut copies) = (0, 0.0, 0);
-    for a in accommodation_states(&planes_d, o.margin_d, o.states) {
-        let mut ro = RetinaOptions::new(o.pupil_mm, a);
-        ro.choice = o.choice;
-        ro.skip_timing = o.skip_timing;
-        let (disp, planes) = retina::retinal_image(&stack, &ro)?;
-        let display_ms = planes.iter().map(|r| r.ms).sum();
+    let states_d = accommodation_states(&planes_d, o.margin_d, o.states);
+    let pupil_m = o.pupil_mm * 1e-3;
+    // The frequency engine: luminance alone, since only Y is scored.
+    let spectral = (o.engine == Engine::Frequency).then(|| {
+        let mut ds = planes_d.clone();
+        ds.extend(&sl.diopters);
+        let plan = plan_for(&g, max_blur_px(&g, pupil_m, &ds, &states_d));
+        let eye = SpectralEye::new(&stack, plan.clone(), Channels::Luminance, None);
+        let r = SpectralReference::new(
+            &reference.image,
+            &sl.diopters,
+            &sl.of_pixel,
+            &g,
+            plan,
+            Channels::Luminance,
+        );
+        (eye, r)
+    });
+    let transform_ms = spectral
+        .as_ref()
+        .map_or(0.0, |(e, r)| e.transform_ms + r.transform_ms);
+    for &a in &states_d {
+        let (ld, lr, planes, display_ms, reference_ms) = match &spectral {
+            Some((eye, r)) => {
+                let t0 = Instant::now();
+                let (d, planes) = eye.retinal(pupil_m, a);
+                let display_ms = t0.elapsed().as_secs_f64() * 1e3;
+                let t1 = Instant::now();
+                let rr = r.retinal(pupil_m, a);
+                let reference_ms = t1.elapsed().as_secs_f64() * 1e3;
+                let f64s = |v: &[f32]| v.iter().map(|&x| x as f64).collect::<Vec<f64>>();
+                (f64s(&d[0]), f64s(&rr[0]), planes, display_ms, reference_ms)
+            }
+            None => {
+                let mut ro = RetinaOptions::new(o.pupil_mm, a);
+                ro.choice = o.choice;
+                ro.skip_timing = o.skip_timing;
+                ro.engine = Engine::Spatial;
+                let (disp, planes) = retina::retinal_image(&stack, &ro)?;
+                let display_ms = planes.iter().map(|r| r.ms).sum();
+                let t1 = Instant::now();
+                let (refimg, c) = reference_retinal(&reference, &sl, &g, ro.pupil_m, a, o.choice);
+                let reference_ms = t1.elapsed().as_secs_f64() * 1e3;
+                copies += c;
+                (
+                    luminance(&disp),
+                    luminance(&refimg),
+                    planes,
+                    display_ms,
+                    reference_ms,
+                )
+            }
+        };
         let (n, s) = retina::skip_totals(&planes);
         skipped += n;
         saved += s;
-        let t1 = Instant::now();
-        let (refimg, c) = reference_retinal(&reference, &sl, &g, ro.pupil_m, a, o.choice);
-        let reference_ms = t1.elapsed().as_secs_f64() * 1e3;
-        copies += c;
-        let (ld, lr) = (luminance(&disp), luminance(&refimg));
         let contrast = CPDS
             .iter()
             .map(|&cpd| {
@@ -482,20 +589,32 @@ pub fn run_stack(
     }
     Ok(StackReport {
         eye: EYE_NAMES[eye].to_string(),
-        filter: filter.map(|f| f.name()).unwrap_or("none").to_string(),
+        filter: if optimal {
+            "optimal"
+        } else {
+            filter.map(|f| f.name()).unwrap_or("none")
+        }
+        .to_string(),
+        decomposition: if optimal {
+            decomposition_summary(dir, eye)
+        } else {
+            None
+        },
         grid: g,
         pupil_mm: o.pupil_mm,
         planes_d,
         median_d,
         slices_d: sl.diopters.clone(),
         load_ms,
+        engine: o.engine,
+        transform_ms,
         total_pairs: states.len() * stack.planes.len(),
         states,
         skipped_pairs: skipped,
         saved_ms: saved,
         skip_timing: o.skip_timing.describe().to_string(),
         reference_slices_copied: copies,
-        contrast_method: "computed: |OTF_sum| of the render's filter for a sinusoid at the median lit depth (display) vs the defocus OTF of a real target there (reference); geometric optics",
+        contrast_method: if optimal { "computed: |OTF_sum| with each plane's share of the layers' luminance as its weight (the decomposition has no per-depth weights), at the median lit depth, vs the defocus OTF of a real target there; geometric optics" } else { "computed: |OTF_sum| of the render's filter for a sinusoid at the median lit depth (display) vs the defocus OTF of a real target there (reference); geometric optics" },
         reference_method: "sum of layers at depth-PNG depth, split into depth slices each blurred by its own disc and composited far to near (over)",
     })
 }

@@ -1,0 +1,108 @@
+//! `dioptra decompose`: the optimal decomposition of a render's layers
+//! (see `crate::decompose`).
+
+use crate::decompose::problem::{decompose_dir, write_dir, DecomposeError, DecomposeOptions};
+use anyhow::Result;
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct DecomposeArgs {
+    /// A `dioptra render --out` folder (layers, depth PNGs, timing.json).
+    #[arg(long)]
+    pub from: PathBuf,
+    /// The render-shaped output folder (layers, depth PNGs, timing.json,
+    /// decompose.json); written only if everything succeeds.
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Iterations of the solver: the accuracy knob.
+    #[arg(long, default_value_t = 20)]
+    pub iterations: usize,
+    /// Accommodation states in the fit.
+    #[arg(long, default_value_t = 5)]
+    pub states: usize,
+    /// Accommodation range of the fit, D0:D1 diopters (default: the planes'
+    /// range widened by --margin-d).
+    #[arg(long, allow_hyphen_values = true)]
+    pub range: Option<String>,
+    #[arg(long, default_value_t = 4.0, allow_negative_numbers = true)]
+    pub pupil_mm: f64,
+    #[arg(long, default_value_t = 0.3, allow_negative_numbers = true)]
+    pub margin_d: f64,
+    /// Most depth slices for the targets' depth-varying blur.
+    #[arg(long, default_value_t = 12)]
+    pub slices: usize,
+    /// The render's calibration (default: the one its timing.json names).
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    /// Print nothing per iteration.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// "D0:D1" as diopters.
+pub fn parse_range(s: &str) -> Result<(f64, f64)> {
+    let bad = || DecomposeError::BadOption {
+        key: "--range".into(),
+        problem: format!("expected D0:D1 in diopters, got '{s}'"),
+    };
+    let (a, b) = s.split_once(':').ok_or_else(bad)?;
+    let a: f64 = a.trim().parse().map_err(|_| bad())?;
+    let b: f64 = b.trim().parse().map_err(|_| bad())?;
+    Ok((a, b))
+}
+
+pub fn run(a: &DecomposeArgs) -> Result<()> {
+    let o = DecomposeOptions {
+        iterations: a.iterations,
+        states: a.states,
+        range_d: a.range.as_deref().map(parse_range).transpose()?,
+        pupil_mm: a.pupil_mm,
+        margin_d: a.margin_d,
+        max_slices: a.slices,
+    };
+    // Option errors first, before the calibration or any file is read.
+    crate::decompose::problem::check_options(&o)?;
+    crate::render::output::check_writable(&a.out)?;
+    let cal = match &a.calibration {
+        Some(p) => crate::calibration::Calibration::load(p)?,
+        None => crate::sim::retina::render_calibration(&a.from)?,
+    };
+    let quiet = a.quiet;
+    let (layers, report) = decompose_dir(&a.from, &cal, &o, |eye, r| {
+        if !quiet {
+            eprintln!(
+                "{} eye: iteration {:3}: retinal MSE {:.3e} ({:.2} dB){} {:.0} ms",
+                crate::calibration::EYE_NAMES[eye],
+                r.iteration,
+                r.mse,
+                r.psnr_db,
+                if r.accepted { "" } else { " (step refused)" },
+                r.ms
+            )
+        }
+    })?;
+    write_dir(&a.out, &a.from, &cal, &layers, &report)?;
+    for e in &report.eyes {
+        let first = &e.iterations[0];
+        let last = e.iterations.last().unwrap();
+        println!(
+            "{} eye, grid {} x {}: retinal PSNR over the fit states {:.2} dB (tent) -> {:.2} dB after {} iterations, {:.0} ms ({:.0} ms setup)",
+            e.eye,
+            e.grid[0],
+            e.grid[1],
+            first.psnr_db,
+            last.psnr_db,
+            last.iteration,
+            e.solve_ms,
+            e.setup_ms
+        );
+    }
+    println!(
+        "{:.0} ms per iteration per eye, {:.0} ms in all; wrote {}",
+        report.ms_per_iteration,
+        report.total_ms,
+        a.out.join("{layers,timing.json,decompose.json}").display()
+    );
+    Ok(())
+}

@@ -1,0 +1,118 @@
+//! The decomposition's linear model and its adjoint. For accommodation
+//! state s, the retinal image of layer images L_i (each in its own raster)
+//! is A_s L = Σ_i K_si R_i L_i, R_i the bilinear map onto the eye's grid
+//! ([`super::resampler`]) and K_si the disc blur of plane i at state s,
+//! applied per frequency by [`crate::sim::frequency`]. The disc's OTF is
+//! real and even, so K_si is its own transpose and
+//! A_s^T r = (R_i^T K_si r)_i.
+//!
+//! The per-frequency step (multiply-accumulate of spectra by tabulated OTFs)
+//! and the per-pixel steps (resampling, clamping in [`super`]) are separate
+//! functions so that each maps onto one compute pass.
+
+use super::resampler::Resampler;
+use crate::sim::frequency::{Plan, Spectrum};
+use crate::sim::retina::AngularGrid;
+use crate::sim::spectral::blur_px;
+use std::sync::Arc;
+
+/// Images per plane (or state), per channel, per pixel.
+pub type Images = Vec<Vec<Vec<f32>>>;
+
+pub struct Operator {
+    pub plan: Arc<Plan>,
+    pub grid: AngularGrid,
+    pub pupil_m: f64,
+    pub planes_d: Vec<f64>,
+    pub states_d: Vec<f64>,
+    /// One weight per state, summing to 1.
+    pub weights: Vec<f64>,
+    pub resamplers: Vec<Resampler>,
+    pub channels: usize,
+}
+
+impl Operator {
+    fn blur(&self, s: usize, i: usize) -> f64 {
+        blur_px(
+            &self.grid,
+            self.pupil_m,
+            self.planes_d[i] - self.states_d[s],
+        )
+    }
+
+    /// Σ_i OTF_si · X_i for each state, given each plane's spectra.
+    pub fn combine_planes(&self, spectra: &[Vec<Spectrum>]) -> Vec<Vec<Spectrum>> {
+        (0..self.states_d.len())
+            .map(|s| {
+                (0..self.channels)
+                    .map(|c| {
+                        let mut acc = self.plan.zero_spectrum();
+                        for (i, sp) in spectra.iter().enumerate() {
+                            self.plan.accumulate(&mut acc, &sp[c], self.blur(s, i));
+                        }
+                        acc
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// Σ_s OTF_si · Y_s for each plane, given each state's spectra.
+    pub fn combine_states(&self, spectra: &[Vec<Spectrum>]) -> Vec<Vec<Spectrum>> {
+        (0..self.planes_d.len())
+            .map(|i| {
+                (0..self.channels)
+                    .map(|c| {
+                        let mut acc = self.plan.zero_spectrum();
+                        for (s, sp) in spectra.iter().enumerate() {
+                            self.plan.accumulate(&mut acc, &sp[c], self.blur(s, i));
+                        }
+                        acc
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// A L: the retinal image at every state ([state][channel][grid pixel]).
+    pub fn forward(&self, layers: &Images) -> Images {
+        let spectra: Vec<Vec<Spectrum>> = layers
+            .iter()
+            .zip(&self.resamplers)
+            .map(|(l, r)| l.iter().map(|c| self.plan.forward(&r.apply(c))).collect())
+            .collect();
+        self.combine_planes(&spectra)
+            .into_iter()
+            .map(|s| s.into_iter().map(|c| self.plan.inverse(c)).collect())
+            .collect()
+    }
+
+    /// Σ_s A_s^T r_s: one image per plane in its raster.
+    pub fn adjoint(&self, residuals: &Images) -> Images {
+        let spectra: Vec<Vec<Spectrum>> = residuals
+            .iter()
+            .map(|s| s.iter().map(|c| self.plan.forward(c)).collect())
+            .collect();
+        self.combine_states(&spectra)
+            .into_iter()
+            .zip(&self.resamplers)
+            .map(|(p, r)| {
+                p.into_iter()
+                    .map(|c| r.adjoint(&self.plan.inverse(c)))
+                    .collect()
+            })
+            .collect()
+    }
+
+    /// A bound on the Lipschitz constant of the gradient of
+    /// ½ Σ_s w_s ‖A_s L − T_s‖²: ‖Σ_s w_s A_s^T A_s‖ ≤ max_s ‖A_s‖², and
+    /// ‖A_s‖² = ‖Σ_i K_si R_i R_i^T K_si‖ ≤ Σ_i ‖R_i‖² (|OTF| ≤ 1), with
+    /// ‖R_i‖² at most its largest column sum times its largest row sum (1).
+    pub fn lipschitz(&self) -> f64 {
+        self.resamplers
+            .iter()
+            .map(|r| r.max_column_sum())
+            .sum::<f64>()
+            .max(1e-12)
+    }
+}

@@ -1,0 +1,372 @@
+//! `dioptra decompose`'s job: a render output in, the decomposed layers out
+//! as a render-shaped folder (`layers/<eye>-<plane>.png` in each layer's own
+//! raster, the depth PNGs, `timing.json` saying `"filter": "optimal"`, and
+//! `decompose.json`), so that `dioptra simulate stack --from OUT` scores
+//! exactly what the display would show.
+
+use super::operator::{Images, Operator};
+use super::resampler::Resampler;
+use super::{solve, Iteration};
+use crate::calibration::{Calibration, EYE_NAMES};
+use crate::render::output::{png_rgb16, OutputSet};
+use crate::sim::retina::{load_eye, read_png_linear};
+use crate::sim::spectral::{max_blur_px, plan_for, Channels, SpectralReference};
+use crate::sim::stack::{accommodation_states, load_reference, slices};
+use anyhow::{Context, Result};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// Bad input, named by the option or file it is about.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum DecomposeError {
+    #[error("{key}: {problem}")]
+    BadOption { key: String, problem: String },
+    #[error("{}: {problem}", path.display())]
+    MissingFile { path: PathBuf, problem: String },
+}
+
+impl DecomposeError {
+    pub fn key(&self) -> String {
+        match self {
+            DecomposeError::BadOption { key, .. } => key.clone(),
+            DecomposeError::MissingFile { path, .. } => path.display().to_string(),
+        }
+    }
+}
+
+fn bad(key: &str, problem: String) -> anyhow::Error {
+    DecomposeError::BadOption {
+        key: key.into(),
+        problem,
+    }
+    .into()
+}
+
+#[derive(Clone, Debug)]
+pub struct DecomposeOptions {
+    pub iterations: usize,
+    pub states: usize,
+    /// Accommodation range of the fit (D); None: the planes' range widened
+    /// by `margin_d`, as `simulate stack` spans it.
+    pub range_d: Option<(f64, f64)>,
+    pub pupil_mm: f64,
+    pub margin_d: f64,
+    pub max_slices: usize,
+}
+
+impl Default for DecomposeOptions {
+    fn default() -> Self {
+        DecomposeOptions {
+            iterations: 20,
+            states: 5,
+            range_d: None,
+            pupil_mm: 4.0,
+            margin_d: 0.3,
+            max_slices: 12,
+        }
+    }
+}
+
+/// The fit's accommodation states: `states` evenly over the range.
+pub fn fit_states(cal: &Calibration, o: &DecomposeOptions) -> Vec<f64> {
+    let planes: Vec<f64> = cal.planes.iter().map(|p| p.diopters()).collect();
+    match o.range_d {
+        None => accommodation_states(&planes, o.margin_d, o.states),
+        Some((a, b)) => match o.states {
+            0 => vec![],
+            1 => vec![0.5 * (a + b)],
+            n => (0..n)
+                .map(|i| a + (b - a) * i as f64 / (n - 1) as f64)
+                .collect(),
+        },
+    }
+}
+
+fn layer_path(dir: &Path, eye: usize, plane: &str, depth: bool) -> PathBuf {
+    dir.join("layers").join(format!(
+        "{}-{plane}{}.png",
+        EYE_NAMES[eye],
+        if depth { "-depth" } else { "" }
+    ))
+}
+
+/// The options that need no calibration.
+pub fn check_options(o: &DecomposeOptions) -> Result<()> {
+    if o.iterations == 0 {
+        return Err(bad("--iterations", "need at least 1, got 0".into()));
+    }
+    if o.states == 0 {
+        return Err(bad("--states", "need at least 1, got 0".into()));
+    }
+    if !(o.pupil_mm.is_finite() && o.pupil_mm > 0.0) {
+        return Err(bad(
+            "--pupil-mm",
+            format!("must be finite and > 0, got {}", o.pupil_mm),
+        ));
+    }
+    if !(o.margin_d.is_finite() && o.margin_d >= 0.0) {
+        return Err(bad(
+            "--margin-d",
+            format!("must be finite and >= 0, got {}", o.margin_d),
+        ));
+    }
+    Ok(())
+}
+
+/// Everything checkable before the work starts.
+pub fn check(dir: &Path, cal: &Calibration, o: &DecomposeOptions) -> Result<()> {
+    check_options(o)?;
+    let planes: Vec<f64> = cal.planes.iter().map(|p| p.diopters()).collect();
+    let far = planes.iter().cloned().fold(f64::INFINITY, f64::min);
+    let near = planes.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
+    let (lo, hi) = ((far - o.margin_d).max(0.0), near + o.margin_d);
+    if let Some((a, b)) = o.range_d {
+        if !(a.is_finite() && b.is_finite()) || a > b || (a == b && o.states > 1) {
+            return Err(bad(
+                "--range",
+                format!("need D0 < D1 (finite diopters), got {a}:{b}"),
+            ));
+        }
+        if a < lo - 1e-9 || b > hi + 1e-9 {
+            return Err(bad(
+                "--range",
+                format!(
+                    "{a}:{b} D lies outside the planes' range {lo:.3}:{hi:.3} D (planes {far:.3} to {near:.3} D, widened by --margin-d {})",
+                    o.margin_d
+                ),
+            ));
+        }
+    }
+    let timing = dir.join("timing.json");
+    if !timing.is_file() {
+        return Err(DecomposeError::MissingFile {
+            path: timing,
+            problem: "missing (is this a dioptra render output?)".into(),
+        }
+        .into());
+    }
+    for eye in 0..EYE_NAMES.len() {
+        for p in &cal.planes {
+            for depth in [false, true] {
+                let path = layer_path(dir, eye, &p.name, depth);
+                if !path.is_file() {
+                    return Err(DecomposeError::MissingFile {
+                        path,
+                        problem: if depth {
+                            "missing: the decomposition's targets need the depth PNGs".into()
+                        } else {
+                            "missing layer".into()
+                        },
+                    }
+                    .into());
+                }
+            }
+        }
+    }
+    Ok(())
+}
+
+/// One eye's problem: the model, the targets, the start (the render's own
+/// layers) and the bounds.
+pub struct EyeProblem {
+    pub eye: usize,
+    pub op: Operator,
+    pub targets: Images,
+    pub start: Images,
+    pub bounds: Vec<f32>,
+    pub layer_sizes: Vec<[usize; 2]>,
+    pub setup_ms: f64,
+}
+
+/// Per-plane upper bounds min(1, G_i / G_ref).
+pub fn bounds(cal: &Calibration) -> Vec<f32> {
+    let g_ref = cal
+        .planes
+        .iter()
+        .map(|p| p.gain)
+        .fold(f64::INFINITY, f64::min);
+    cal.planes
+        .iter()
+        .map(|p| (p.gain / g_ref).min(1.0) as f32)
+        .collect()
+}
+
+pub fn eye_problem(
+    dir: &Path,
+    cal: &Calibration,
+    eye: usize,
+    o: &DecomposeOptions,
+) -> Result<EyeProblem> {
+    let t0 = Instant::now();
+    let stack = load_eye(dir, cal, eye)?;
+    let reference = load_reference(dir, cal, eye, &stack)?;
+    let sl = slices(&reference.depth_d, o.max_slices);
+    let g = stack.grid;
+    let pupil_m = o.pupil_mm * 1e-3;
+    let states_d = fit_states(cal, o);
+    let planes_d: Vec<f64> = stack.planes.iter().map(|p| p.diopters).collect();
+    let mut ds = planes_d.clone();
+    ds.extend(&sl.diopters);
+    let plan = plan_for(&g, max_blur_px(&g, pupil_m, &ds, &states_d));
+    let sref = SpectralReference::new(
+        &reference.image,
+        &sl.diopters,
+        &sl.of_pixel,
+        &g,
+        plan.clone(),
+        Channels::Rgb,
+    );
+    let targets: Images = states_d.iter().map(|&a| sref.retinal(pupil_m, a)).collect();
+    drop(sref);
+    let mut start = Vec::new();
+    let mut resamplers = Vec::new();
+    let mut layer_sizes = Vec::new();
+    for (pi, p) in cal.planes.iter().enumerate() {
+        let img = read_png_linear(&layer_path(dir, eye, &p.name, false))?;
+        start.push(Channels::Rgb.split(&img.px));
+        resamplers.push(Resampler::new(cal, eye, pi, &g, img.width, img.height));
+        layer_sizes.push([img.width, img.height]);
+    }
+    let n = states_d.len();
+    Ok(EyeProblem {
+        eye,
+        op: Operator {
+            plan,
+            grid: g,
+            pupil_m,
+            planes_d,
+            states_d,
+            weights: vec![1.0 / n as f64; n],
+            resamplers,
+            channels: 3,
+        },
+        targets,
+        start,
+        bounds: bounds(cal),
+        layer_sizes,
+        setup_ms: t0.elapsed().as_secs_f64() * 1e3,
+    })
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct EyeReport {
+    pub eye: String,
+    pub grid: [usize; 2],
+    pub setup_ms: f64,
+    pub lipschitz_bound: f64,
+    pub iterations: Vec<Iteration>,
+    pub solve_ms: f64,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct DecomposeReport {
+    pub from: String,
+    pub states_d: Vec<f64>,
+    pub pupil_mm: f64,
+    pub bounds: Vec<f32>,
+    pub method: &'static str,
+    pub eyes: Vec<EyeReport>,
+    pub total_ms: f64,
+    pub ms_per_iteration: f64,
+}
+
+/// Decomposes both eyes of `dir`; returns the layers ([eye][plane] as RGB
+/// channels with their sizes) and the report.
+pub fn decompose_dir(
+    dir: &Path,
+    cal: &Calibration,
+    o: &DecomposeOptions,
+    mut progress: impl FnMut(usize, &Iteration),
+) -> Result<(Vec<(Images, Vec<[usize; 2]>)>, DecomposeReport)> {
+    check(dir, cal, o)?;
+    let t0 = Instant::now();
+    let mut layers = Vec::new();
+    let mut eyes = Vec::new();
+    for eye in 0..EYE_NAMES.len() {
+        let p = eye_problem(dir, cal, eye, o)?;
+        let t1 = Instant::now();
+        let (x, history) = solve(
+            &p.op,
+            &p.targets,
+            p.start.clone(),
+            &p.bounds,
+            o.iterations,
+            |r| progress(eye, r),
+        );
+        eyes.push(EyeReport {
+            eye: EYE_NAMES[eye].to_string(),
+            grid: [p.op.grid.width, p.op.grid.height],
+            setup_ms: p.setup_ms,
+            lipschitz_bound: p.op.lipschitz(),
+            iterations: history,
+            solve_ms: t1.elapsed().as_secs_f64() * 1e3,
+        });
+        layers.push((x, p.layer_sizes));
+    }
+    let total_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let iters: usize = eyes.iter().map(|e| e.iterations.len() - 1).sum();
+    let solve: f64 = eyes
+        .iter()
+        .map(|e| e.iterations.iter().skip(1).map(|i| i.ms).sum::<f64>())
+        .sum();
+    Ok((
+        layers,
+        DecomposeReport {
+            from: dir.display().to_string(),
+            states_d: fit_states(cal, o),
+            pupil_mm: o.pupil_mm,
+            bounds: bounds(cal),
+            method: "monotone FISTA (projected gradient with momentum), step 1/L, from the render's layers; targets: the depth-aware reference (frequency engine, RGB)",
+            eyes,
+            total_ms,
+            ms_per_iteration: solve / iters.max(1) as f64,
+        },
+    ))
+}
+
+/// A layer's channels as a 16-bit linear PNG.
+pub fn layer_png(ch: &[Vec<f32>], w: usize, h: usize) -> Result<Vec<u8>> {
+    let mut rgb = Vec::with_capacity(w * h * 3);
+    for i in 0..w * h {
+        for c in ch.iter().take(3) {
+            rgb.push((c[i].clamp(0.0, 1.0) * 65535.0).round() as u16);
+        }
+    }
+    png_rgb16(w as u32, h as u32, &rgb)
+}
+
+/// Writes the render-shaped folder: all or nothing.
+pub fn write_dir(
+    out: &Path,
+    from: &Path,
+    cal: &Calibration,
+    layers: &[(Images, Vec<[usize; 2]>)],
+    report: &DecomposeReport,
+) -> Result<()> {
+    let mut set = OutputSet::new(out)?;
+    for (eye, (x, sizes)) in layers.iter().enumerate() {
+        for (pi, p) in cal.planes.iter().enumerate() {
+            let [w, h] = sizes[pi];
+            let name = format!("layers/{}-{}.png", EYE_NAMES[eye], p.name);
+            set.add(&name, layer_png(&x[pi], w, h)?);
+            let depth = layer_path(from, eye, &p.name, true);
+            let bytes = std::fs::read(&depth)
+                .with_context(|| format!("{}: cannot read", depth.display()))?;
+            set.add(
+                &format!("layers/{}-{}-depth.png", EYE_NAMES[eye], p.name),
+                bytes,
+            );
+        }
+    }
+    let tpath = from.join("timing.json");
+    let text = std::fs::read_to_string(&tpath)
+        .with_context(|| format!("{}: cannot read", tpath.display()))?;
+    let mut timing: serde_json::Value =
+        serde_json::from_str(&text).with_context(|| format!("{}: not JSON", tpath.display()))?;
+    timing["rendered_filter"] = timing["filter"].clone();
+    timing["filter"] = serde_json::Value::String("optimal".into());
+    timing["decomposed_from"] = serde_json::Value::String(from.display().to_string());
+    set.add("timing.json", serde_json::to_vec_pretty(&timing)?);
+    set.add("decompose.json", serde_json::to_vec_pretty(report)?);
+    set.commit()
+}

@@ -1,0 +1,108 @@
+//! The linear map from one layer's raster to an eye's common angular grid
+//! (bilinear, through the exact view geometry: the map of
+//! `crate::sim::retina::resample`, kept as explicit taps) and its adjoint,
+//! which the decomposition's gradient needs.
+
+use crate::calibration::Calibration;
+use crate::sim::retina::AngularGrid;
+use rayon::prelude::*;
+
+/// Four bilinear taps per grid pixel (zero weights outside the plane).
+pub struct Resampler {
+    pub layer_w: usize,
+    pub layer_h: usize,
+    pub grid_w: usize,
+    pub grid_h: usize,
+    idx: Vec<[u32; 4]>,
+    wts: Vec<[f32; 4]>,
+}
+
+impl Resampler {
+    pub fn new(
+        cal: &Calibration,
+        eye: usize,
+        plane: usize,
+        grid: &AngularGrid,
+        layer_w: usize,
+        layer_h: usize,
+    ) -> Self {
+        let f = cal.frustum(eye, plane);
+        let e = cal.eyes[eye].nodal_point;
+        let (w, h) = (layer_w as f64, layer_h as f64);
+        let n = grid.width * grid.height;
+        let mut idx = vec![[0u32; 4]; n];
+        let mut wts = vec![[0.0f32; 4]; n];
+        for j in 0..grid.height {
+            for i in 0..grid.width {
+                let Some((u, v)) = f.intersect(e + grid.direction(i, j)) else {
+                    continue;
+                };
+                if !(0.0..=1.0).contains(&u) || !(0.0..=1.0).contains(&v) {
+                    continue;
+                }
+                let x = (u * w - 0.5).clamp(0.0, w - 1.0);
+                let y = (v * h - 0.5).clamp(0.0, h - 1.0);
+                let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+                let (x1, y1) = ((x0 + 1).min(layer_w - 1), (y0 + 1).min(layer_h - 1));
+                let (fx, fy) = ((x - x0 as f64) as f32, (y - y0 as f64) as f32);
+                let k = j * grid.width + i;
+                idx[k] = [
+                    (y0 * layer_w + x0) as u32,
+                    (y0 * layer_w + x1) as u32,
+                    (y1 * layer_w + x0) as u32,
+                    (y1 * layer_w + x1) as u32,
+                ];
+                wts[k] = [
+                    (1.0 - fx) * (1.0 - fy),
+                    fx * (1.0 - fy),
+                    (1.0 - fx) * fy,
+                    fx * fy,
+                ];
+            }
+        }
+        Resampler {
+            layer_w,
+            layer_h,
+            grid_w: grid.width,
+            grid_h: grid.height,
+            idx,
+            wts,
+        }
+    }
+
+    /// Layer raster -> grid.
+    pub fn apply(&self, layer: &[f32]) -> Vec<f32> {
+        assert_eq!(layer.len(), self.layer_w * self.layer_h);
+        self.idx
+            .par_iter()
+            .zip(&self.wts)
+            .map(|(i, w)| (0..4).map(|t| w[t] * layer[i[t] as usize]).sum())
+            .collect()
+    }
+
+    /// Grid -> layer raster, the transpose of [`Resampler::apply`].
+    pub fn adjoint(&self, grid: &[f32]) -> Vec<f32> {
+        assert_eq!(grid.len(), self.grid_w * self.grid_h);
+        let mut out = vec![0.0f32; self.layer_w * self.layer_h];
+        for ((i, w), &g) in self.idx.iter().zip(&self.wts).zip(grid) {
+            if g != 0.0 {
+                for t in 0..4 {
+                    out[i[t] as usize] += w[t] * g;
+                }
+            }
+        }
+        out
+    }
+
+    /// The largest total weight one layer pixel sends to the grid (with the
+    /// largest per grid pixel, at most 1, this bounds the map's norm²).
+    pub fn max_column_sum(&self) -> f64 {
+        let mut col = vec![0.0f64; self.layer_w * self.layer_h];
+        for (i, w) in self.idx.iter().zip(&self.wts) {
+            for t in 0..4 {
+                col[i[t] as usize] += w[t] as f64;
+            }
+        }
+        col.into_iter().fold(0.0, f64::max)
+    }
+}

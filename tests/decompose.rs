@@ -1,0 +1,404 @@
+//! The optimal decomposition (src/decompose/) on hand-made render outputs
+//! (tests/data/tiny.toml): a known answer, monotone objective and exact
+//! bounds, a surface on a plane, bad input.
+
+use dioptra::calibration::{Calibration, EYE_NAMES};
+use dioptra::decompose::operator::Images;
+use dioptra::decompose::problem::{
+    check, decompose_dir, eye_problem, write_dir, DecomposeError, DecomposeOptions,
+};
+use dioptra::decompose::solve;
+use dioptra::render::headless::{millidiopters, png_gray16};
+use dioptra::render::output::png_rgb16;
+use dioptra::sim::stack::psnr;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+
+fn tiny() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/tiny.toml")
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!("dioptra-decompose-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+/// A render-shaped folder: layer (eye, plane, x, y) -> RGB and depth (D).
+fn make_dir(
+    name: &str,
+    layer: impl Fn(usize, usize, u32, u32) -> [f32; 3],
+    depth: impl Fn(usize, usize, u32, u32) -> f64,
+    with_depth: bool,
+) -> (PathBuf, Calibration) {
+    let dir = temp(name);
+    std::fs::create_dir_all(dir.join("layers")).unwrap();
+    let cal = Calibration::load(&tiny()).unwrap();
+    for eye in 0..2 {
+        for (pi, p) in cal.planes.iter().enumerate() {
+            let [w, h] = cal.tile(eye, pi).layer_size();
+            let mut rgb = Vec::new();
+            let mut d = Vec::new();
+            for y in 0..h {
+                for x in 0..w {
+                    rgb.extend(
+                        layer(eye, pi, x, y).map(|v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16),
+                    );
+                    d.push(millidiopters(depth(eye, pi, x, y)));
+                }
+            }
+            let base = format!("{}-{}", EYE_NAMES[eye], p.name);
+            std::fs::write(
+                dir.join(format!("layers/{base}.png")),
+                png_rgb16(w, h, &rgb).unwrap(),
+            )
+            .unwrap();
+            if with_depth {
+                std::fs::write(
+                    dir.join(format!("layers/{base}-depth.png")),
+                    png_gray16(w, h, &d).unwrap(),
+                )
+                .unwrap();
+            }
+        }
+    }
+    let timing = serde_json::json!({"calibration": tiny().display().to_string(), "filter": "tent"});
+    std::fs::write(dir.join("timing.json"), timing.to_string()).unwrap();
+    (dir, cal)
+}
+
+fn check_lum(x: u32, y: u32, size: u32) -> f32 {
+    if (x / size + y / size) % 2 == 0 {
+        0.8
+    } else {
+        0.1
+    }
+}
+
+/// A checkerboard at 2.2 D split by the tent between mid (2.54) and far (1.87).
+fn tent_scene(name: &str) -> (PathBuf, Calibration) {
+    let wmid = ((2.2 - 1.87) / (2.54 - 1.87)) as f32;
+    make_dir(
+        name,
+        |_, p, x, y| {
+            let v = check_lum(x, y, 5);
+            let w = match p {
+                1 => wmid,
+                2 => 1.0 - wmid,
+                _ => 0.0,
+            };
+            [v * w, 0.7 * v * w, 0.4 * v * w]
+        },
+        |_, p, _, _| if p == 0 { 0.0 } else { 2.2 },
+        true,
+    )
+}
+
+fn y_of(img: &[Vec<f32>]) -> Vec<f64> {
+    (0..img[0].len())
+        .map(|i| 0.2126 * img[0][i] as f64 + 0.7152 * img[1][i] as f64 + 0.0722 * img[2][i] as f64)
+        .collect()
+}
+
+fn opts(iterations: usize) -> DecomposeOptions {
+    DecomposeOptions {
+        iterations,
+        ..DecomposeOptions::default()
+    }
+}
+
+/// Targets made from a known non-negative layer set are recovered: the
+/// retinal images (luminance) match to >= 50 dB at every fit state.
+#[test]
+fn known_answer_is_recovered_to_50_db() {
+    let (dir, cal) = tent_scene("known");
+    let mut p = eye_problem(&dir, &cal, 0, &opts(1)).unwrap();
+    // The known set: other content on all three planes, inside the bounds.
+    let known: Images = p
+        .layer_sizes
+        .iter()
+        .enumerate()
+        .map(|(pi, &[w, h])| {
+            (0..3)
+                .map(|c| {
+                    (0..w * h)
+                        .map(|i| {
+                            let (x, y) = ((i % w) as u32, (i / w) as u32);
+                            0.05 + 0.3
+                                * check_lum(x + pi as u32, y, 3 + pi as u32)
+                                * (1.0 - 0.2 * c as f32)
+                        })
+                        .collect()
+                })
+                .collect()
+        })
+        .collect();
+    p.targets = p.op.forward(&known);
+    let (x, history) = solve(&p.op, &p.targets, p.start.clone(), &p.bounds, 300, |_| {});
+    let model = p.op.forward(&x);
+    for (s, (m, t)) in model.iter().zip(&p.targets).enumerate() {
+        let db = psnr(&y_of(m), &y_of(t));
+        println!("state {s} ({:.3} D): {db:.1} dB", p.op.states_d[s]);
+        assert!(db >= 50.0, "state {s}: {db} dB");
+    }
+    println!(
+        "start {:.2} dB, end {:.2} dB",
+        history[0].psnr_db,
+        history.last().unwrap().psnr_db
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// The objective never increases, and every output pixel is within its
+/// plane's bounds, in memory and in the written PNGs.
+#[test]
+fn objective_never_increases_and_bounds_hold() {
+    let (dir, cal) = tent_scene("monotone");
+    let o = opts(25);
+    let (layers, report) = decompose_dir(&dir, &cal, &o, |_, _| {}).unwrap();
+    for e in &report.eyes {
+        for w in e.iterations.windows(2) {
+            assert!(w[1].mse <= w[0].mse, "{} eye: {:?}", e.eye, w);
+        }
+        let (a, b) = (&e.iterations[0], e.iterations.last().unwrap());
+        assert!(
+            b.mse < a.mse,
+            "{} eye: no progress {} -> {}",
+            e.eye,
+            a.mse,
+            b.mse
+        );
+    }
+    for (x, _) in &layers {
+        for (pi, plane) in x.iter().enumerate() {
+            let hi = report.bounds[pi];
+            for c in plane {
+                assert!(c.iter().all(|&v| (0.0..=hi).contains(&v)), "plane {pi}");
+            }
+        }
+    }
+    let out = temp("monotone-out");
+    write_dir(&out, &dir, &cal, &layers, &report).unwrap();
+    let t: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("timing.json")).unwrap()).unwrap();
+    assert_eq!(t["filter"], "optimal");
+    let j: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("decompose.json")).unwrap()).unwrap();
+    assert_eq!(j["eyes"][0]["iterations"].as_array().unwrap().len(), 26);
+    for eye in 0..2 {
+        for p in &cal.planes {
+            let base = format!("layers/{}-{}", EYE_NAMES[eye], p.name);
+            assert!(out.join(format!("{base}-depth.png")).is_file());
+            let img =
+                dioptra::sim::retina::read_png_linear(&out.join(format!("{base}.png"))).unwrap();
+            assert!(img
+                .px
+                .iter()
+                .all(|q| q.iter().all(|v| (0.0..=1.0).contains(v))));
+        }
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// A fronto-parallel surface exactly on the mid plane: the tent already
+/// puts it there, the optimum keeps it there.
+#[test]
+fn a_surface_on_a_plane_stays_on_that_plane() {
+    let (dir, cal) = make_dir(
+        "onplane",
+        |_, p, x, y| {
+            if p == 1 {
+                [check_lum(x, y, 4); 3]
+            } else {
+                [0.0; 3]
+            }
+        },
+        |_, p, _, _| if p == 1 { 2.54 } else { 0.0 },
+        true,
+    );
+    let p = eye_problem(&dir, &cal, 0, &opts(1)).unwrap();
+    let (x, history) = solve(&p.op, &p.targets, p.start.clone(), &p.bounds, 20, |_| {});
+    println!(
+        "fit {:.1} dB -> {:.1} dB",
+        history[0].psnr_db,
+        history.last().unwrap().psnr_db
+    );
+    let mut worst = 0.0f32;
+    for (a, b) in x.iter().zip(&p.start) {
+        for (ca, cb) in a.iter().zip(b) {
+            for (u, v) in ca.iter().zip(cb) {
+                worst = worst.max((u - v).abs());
+            }
+        }
+    }
+    println!("largest change from the tent: {worst:.2e}");
+    assert!(worst < 1e-4, "{worst}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn expect_bad(r: anyhow::Result<()>, want_key: &str) {
+    let e = r.expect_err("should fail");
+    let d = e
+        .downcast_ref::<DecomposeError>()
+        .unwrap_or_else(|| panic!("not a DecomposeError: {e:#}"));
+    match d {
+        DecomposeError::BadOption { key, .. } => assert_eq!(key, want_key),
+        DecomposeError::MissingFile { path, .. } => {
+            assert!(path.ends_with(want_key), "{path:?} vs {want_key}")
+        }
+    }
+}
+
+#[test]
+fn bad_input_is_named() {
+    let (dir, cal) = tent_scene("bad");
+    let (nodepth, _) = make_dir("nodepth", |_, _, _, _| [0.5; 3], |_, _, _, _| 2.0, false);
+    expect_bad(
+        check(&nodepth, &cal, &opts(5)),
+        "layers/left-near-depth.png",
+    );
+    let mut o = opts(5);
+    o.states = 0;
+    expect_bad(check(&dir, &cal, &o), "--states");
+    expect_bad(check(&dir, &cal, &opts(0)), "--iterations");
+    let mut o = opts(5);
+    o.range_d = Some((0.5, 1.0));
+    expect_bad(check(&dir, &cal, &o), "--range");
+    o.range_d = Some((2.9, 2.2));
+    expect_bad(check(&dir, &cal, &o), "--range");
+    o.range_d = Some((2.0, 3.0));
+    check(&dir, &cal, &o).unwrap();
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&nodepth);
+}
+
+fn dioptra(args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_dioptra"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// The command: one-line errors, exit non-zero, no output folder.
+#[test]
+fn cli_errors_are_one_line_and_write_nothing() {
+    let (dir, _) = tent_scene("cli");
+    let (nodepth, _) = make_dir(
+        "cli-nodepth",
+        |_, _, _, _| [0.5; 3],
+        |_, _, _, _| 2.0,
+        false,
+    );
+    let out = temp("cli-out");
+    let d = dir.to_str().unwrap();
+    let o = out.to_str().unwrap();
+    for (args, key) in [
+        (vec!["--from", d, "--out", o, "--states", "0"], "--states"),
+        (
+            vec!["--from", d, "--out", o, "--iterations", "0"],
+            "--iterations",
+        ),
+        (
+            vec!["--from", d, "--out", o, "--range", "0.2:0.9"],
+            "--range",
+        ),
+        (vec!["--from", d, "--out", o, "--range", "x"], "--range"),
+        (
+            vec!["--from", nodepth.to_str().unwrap(), "--out", o],
+            "-depth.png",
+        ),
+    ] {
+        let mut a = vec!["decompose"];
+        a.extend(args);
+        let r = dioptra(&a);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success(), "{a:?}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+        assert!(err.contains(key), "{err}");
+        assert!(!out.exists(), "{a:?} wrote {}", out.display());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_dir_all(&nodepth);
+}
+
+/// `decompose` then `simulate stack` on builtin:occlusion rendered through
+/// the tiny calibration (lavapipe): optimal beats tent at every state used
+/// in the fit and at the states between them.
+fn optimal_beats_tent(scene: &str, name: &str) {
+    let render = temp(&format!("{name}-render"));
+    let opt = temp(&format!("{name}-optimal"));
+    let r = dioptra(&[
+        "render",
+        "--calibration",
+        tiny().to_str().unwrap(),
+        "--scene",
+        scene,
+        "--filter",
+        "tent",
+        "--out",
+        render.to_str().unwrap(),
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let r = dioptra(&[
+        "decompose",
+        "--from",
+        render.to_str().unwrap(),
+        "--out",
+        opt.to_str().unwrap(),
+        "--states",
+        "5",
+        "--iterations",
+        "40",
+        "--quiet",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let r = dioptra(&[
+        "simulate",
+        "stack",
+        "--from",
+        render.to_str().unwrap(),
+        "--compare",
+        opt.to_str().unwrap(),
+        "--states",
+        "9",
+        "--json",
+    ]);
+    assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
+    let runs = v["runs"].as_array().unwrap();
+    assert_eq!(runs[0]["filter"], "tent");
+    assert_eq!(runs[1]["filter"], "optimal");
+    let (t, o) = (
+        runs[0]["states"].as_array().unwrap(),
+        runs[1]["states"].as_array().unwrap(),
+    );
+    assert_eq!(t.len(), 9);
+    for (k, (a, b)) in t.iter().zip(o).enumerate() {
+        let (pa, pb) = (
+            a["psnr_db"].as_f64().unwrap(),
+            b["psnr_db"].as_f64().unwrap(),
+        );
+        let (sa, sb) = (a["ssim"].as_f64().unwrap(), b["ssim"].as_f64().unwrap());
+        let fit = if k % 2 == 0 { "fit" } else { "between" };
+        println!(
+            "{scene} {:.3} D ({fit}): PSNR tent {pa:.2} optimal {pb:.2} (+{:.2} dB), SSIM {sa:.4} -> {sb:.4}",
+            a["accommodation_d"].as_f64().unwrap(),
+            pb - pa
+        );
+        assert!(pb > pa, "state {k}: optimal {pb} <= tent {pa}");
+    }
+    let _ = std::fs::remove_dir_all(&render);
+    let _ = std::fs::remove_dir_all(&opt);
+}
+
+#[test]
+fn optimal_beats_tent_on_occlusion() {
+    optimal_beats_tent("builtin:occlusion", "occlusion");
+}
+
+#[allow(dead_code)]
+fn obj_path() -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/obj/cornell_box.obj");
+    p.is_file().then_some(p)
+}
