@@ -322,10 +322,10 @@ fn cli_errors_are_one_line_and_write_nothing() {
     let _ = std::fs::remove_dir_all(&nodepth);
 }
 
-/// `decompose` then `simulate stack` on builtin:occlusion rendered through
-/// the tiny calibration (lavapipe): optimal beats tent at every state used
-/// in the fit and at the states between them.
-fn optimal_beats_tent(scene: &str, name: &str) {
+/// `decompose` then `simulate stack` on a scene rendered through the tiny
+/// calibration (lavapipe): optimal beats tent in PSNR at every state used in
+/// the fit (5) and at the states between them (9 evaluated); SSIM printed.
+fn optimal_beats_tent(scene: &str, name: &str, iterations: usize) {
     let render = temp(&format!("{name}-render"));
     let opt = temp(&format!("{name}-optimal"));
     let r = dioptra(&[
@@ -349,7 +349,7 @@ fn optimal_beats_tent(scene: &str, name: &str) {
         "--states",
         "5",
         "--iterations",
-        "40",
+        &iterations.to_string(),
         "--quiet",
     ]);
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
@@ -394,11 +394,15 @@ fn optimal_beats_tent(scene: &str, name: &str) {
 
 #[test]
 fn optimal_beats_tent_on_occlusion() {
-    optimal_beats_tent("builtin:occlusion", "occlusion");
+    optimal_beats_tent("builtin:occlusion", "occlusion", 40);
 }
 
-#[allow(dead_code)]
-fn obj_path() -> Option<PathBuf> {
+/// A real OBJ model: the Cornell box (tests/data/obj, from main).
+#[test]
+fn optimal_beats_tent_on_the_cornell_box() {
     let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/data/obj/cornell_box.obj");
-    p.is_file().then_some(p)
+    assert!(p.is_file(), "{}: missing (merge main)", p.display());
+    // At the far end (1.57 D) the tent is already good and the fit gains
+    // there only after about 100 iterations (40: -0.1 dB, 150: +0.05 dB).
+    optimal_beats_tent(p.to_str().unwrap(), "cornell", 150);
 }

@@ -174,6 +174,8 @@ fn draw_stack(
         let val = |s: &super::stack::StateResult| if which == 0 { s.psnr_db } else { s.ssim };
         // Scaled to the data, so that a 1 dB difference is visible.
         let (y_lo, y_hi) = data_range(all().map(val), if which == 0 { 0.5 } else { 0.005 });
+        // SSIM is at most 1.
+        let y_hi = if which == 1 { y_hi.min(1.0) } else { y_hi };
         let mut b = ChartBuilder::on(panel);
         b.margin(15);
         if text {
