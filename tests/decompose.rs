@@ -406,3 +406,86 @@ fn optimal_beats_tent_on_the_cornell_box() {
     // there only after about 100 iterations (40: -0.1 dB, 150: +0.05 dB).
     optimal_beats_tent(p.to_str().unwrap(), "cornell", 150);
 }
+
+/// `render --filter optimal`: the decomposed layers go through the present
+/// pass: display.png matches the CPU reference of the present pass applied
+/// to the written layers (codes within 1: f16 layers on the GPU, 16-bit
+/// PNGs here), and differs from the tent's display.
+#[test]
+fn render_optimal_presents_the_decomposed_layers() {
+    use dioptra::render::present_reference::{present, Layers};
+    let out = temp("render-optimal");
+    let tent = temp("render-tent");
+    for (dir, filter) in [(&out, "optimal"), (&tent, "tent")] {
+        let r = dioptra(&[
+            "render",
+            "--calibration",
+            tiny().to_str().unwrap(),
+            "--scene",
+            "builtin:occlusion",
+            "--filter",
+            filter,
+            "--iterations",
+            "10",
+            "--out",
+            dir.to_str().unwrap(),
+        ]);
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+    }
+    let cal = Calibration::load(&tiny()).unwrap();
+    let t: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("timing.json")).unwrap()).unwrap();
+    assert_eq!(t["filter"], "optimal");
+    assert!(out.join("decompose.json").is_file());
+    let planes = cal.planes.len();
+    let sizes: Vec<[u32; 2]> = (0..2 * planes)
+        .map(|l| cal.tile(l / planes, l % planes).layer_size())
+        .collect();
+    let extent = [
+        sizes.iter().map(|s| s[0]).max().unwrap(),
+        sizes.iter().map(|s| s[1]).max().unwrap(),
+    ];
+    let mut layers = Layers::filled(extent, 2 * planes, [0.0; 4]);
+    for (l, s) in sizes.iter().enumerate() {
+        let path = out.join(format!(
+            "layers/{}-{}.png",
+            EYE_NAMES[l / planes],
+            cal.planes[l % planes].name
+        ));
+        let img = dioptra::sim::retina::read_png_linear(&path).unwrap();
+        for y in 0..s[1] {
+            for x in 0..s[0] {
+                let p = img.get(x as usize, y as usize);
+                layers.set(l, x, y, [p[0], p[1], p[2], 1.0]);
+            }
+        }
+    }
+    let want = present(&cal, &layers);
+    let read = |dir: &Path| {
+        let img = image::open(dir.join("display.png")).unwrap().to_rgb8();
+        img.pixels().map(|p| p.0).collect::<Vec<[u8; 3]>>()
+    };
+    let (got, tent_display) = (read(&out), read(&tent));
+    assert_eq!(got.len(), want.len());
+    let mut differ_from_tent = 0;
+    for (i, (a, b)) in got.iter().zip(&want).enumerate() {
+        for c in 0..3 {
+            let d = (a[c] as i32 - b[c] as i32).abs();
+            assert!(
+                d <= 1,
+                "pixel {i} channel {c}: display {} vs reference {}",
+                a[c],
+                b[c]
+            );
+        }
+        if *a != tent_display[i] {
+            differ_from_tent += 1;
+        }
+    }
+    assert!(
+        differ_from_tent > 100,
+        "{differ_from_tent} pixels differ from the tent's display"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+    let _ = std::fs::remove_dir_all(&tent);
+}

@@ -14,9 +14,14 @@ pub struct RenderArgs {
     /// `builtin:NAME[?key=value&...]`, a scene file (.toml) or an OBJ file (default: builtin:default).
     #[arg(long, default_value = "builtin:default")]
     pub scene: String,
-    /// Depth filter: tent, box, or none (every plane shows everything).
+    /// Depth filter: tent, box, none (every plane shows everything), or
+    /// optimal (the tent's layers decomposed on the CPU, `dioptra decompose`,
+    /// then sent through the present pass).
     #[arg(long, default_value = "tent")]
     pub filter: FilterArg,
+    /// Iterations of the decomposition (with --filter optimal).
+    #[arg(long, default_value_t = 20)]
+    pub iterations: usize,
     /// Where the filter's weights are applied.
     #[arg(long, value_enum, default_value = "fused")]
     pub placement: Placement,
@@ -35,31 +40,146 @@ pub struct RenderArgs {
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct FilterArg(pub Option<FilterKind>);
+pub struct FilterArg {
+    /// The depth filter the scene is rendered with.
+    pub kind: Option<FilterKind>,
+    /// Decompose the (tent) layers before presenting them.
+    pub optimal: bool,
+}
 
 impl std::str::FromStr for FilterArg {
     type Err = String;
     fn from_str(s: &str) -> Result<Self, String> {
-        if s == "none" {
-            return Ok(FilterArg(None));
+        match s {
+            "none" => Ok(FilterArg {
+                kind: None,
+                optimal: false,
+            }),
+            "optimal" => Ok(FilterArg {
+                kind: Some(FilterKind::Tent),
+                optimal: true,
+            }),
+            _ => s
+                .parse::<FilterKind>()
+                .map(|k| FilterArg {
+                    kind: Some(k),
+                    optimal: false,
+                })
+                .map_err(|_| format!("unknown filter '{s}' (expected tent, box, none or optimal)")),
         }
-        s.parse::<FilterKind>()
-            .map(|k| FilterArg(Some(k)))
-            .map_err(|_| format!("unknown filter '{s}' (expected tent, box or none)"))
     }
 }
 
-pub fn run(a: &RenderArgs) -> anyhow::Result<()> {
+/// `--filter optimal`: render with the tent, decompose the layers (through
+/// a render-shaped folder in the system's temporary folder), present the
+/// decomposed layers with the same renderer, write `out` all or nothing.
+fn render_optimal(a: &RenderArgs, options: RenderOptions) -> anyhow::Result<()> {
+    use crate::calibration::EYE_NAMES;
+    use crate::decompose::problem::{check_options, decompose_dir, DecomposeOptions};
+    use crate::render::headless::{write_outputs, Rendered};
+    let o = DecomposeOptions {
+        iterations: a.iterations,
+        ..DecomposeOptions::default()
+    };
+    check_options(&o)?;
     crate::render::output::check_writable(&a.out)?;
     let cal = super::load_calibration(a.calibration.as_ref())?;
     let scene = crate::scene::obj::load_scene(&a.scene)?;
+    let ctx = crate::gpu::context::GpuContext::new(&ContextOptions::from_env(a.device.clone()))?;
+    let mut r = crate::render::renderer::Renderer::new(&ctx.device, &cal, &scene, options)?;
+    let mut times = Vec::new();
+    for _ in 0..a.frames.max(1) {
+        times.push(r.frame()?);
+    }
+    let mut rendered = Rendered {
+        device_name: ctx.device.info().name.clone(),
+        api_version: crate::gpu::version_string(ctx.device.info().api_version),
+        layers: r.read_layers()?,
+        depth: r.read_depth()?,
+        display: r.read_display()?,
+        layer_sizes: r.layout.views.iter().map(|v| v.layer_size).collect(),
+        times,
+        validation_errors: 0,
+    };
+    let tmp = std::env::temp_dir().join(format!("dioptra-optimal-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&tmp);
+    let result = (|| -> anyhow::Result<()> {
+        write_outputs(&tmp.join("tent"), &cal, &scene, &options, &rendered)?;
+        let (layers, report) = decompose_dir(&tmp.join("tent"), &cal, &o, |_, _| {})?;
+        let planes = cal.planes.len();
+        for (l, size) in rendered.layer_sizes.clone().iter().enumerate() {
+            let x = &layers[l / planes].0[l % planes];
+            let w = size[0] as usize;
+            for y in 0..size[1] {
+                for xx in 0..size[0] {
+                    let i = y as usize * w + xx as usize;
+                    let t = rendered.layers.get(l, xx, y);
+                    // As the 16-bit layer PNGs store them, so that the
+                    // display shows exactly the layers written.
+                    let q = |v: f32| (v.clamp(0.0, 1.0) * 65535.0).round() / 65535.0;
+                    rendered
+                        .layers
+                        .set(l, xx, y, [q(x[0][i]), q(x[1][i]), q(x[2][i]), t[3]]);
+                }
+            }
+        }
+        let t = r.present_layers(&rendered.layers)?;
+        rendered.display = r.read_display()?;
+        ctx.check_validation()?;
+        write_outputs(&tmp.join("optimal"), &cal, &scene, &options, &rendered)?;
+        // The final folder: those files, timing.json saying what was done.
+        let mut set = crate::render::output::OutputSet::new(&a.out)?;
+        let src = tmp.join("optimal");
+        let mut names = vec!["display.png".to_string()];
+        for eye in EYE_NAMES {
+            for p in &cal.planes {
+                names.push(format!("layers/{eye}-{}.png", p.name));
+                names.push(format!("layers/{eye}-{}-depth.png", p.name));
+            }
+        }
+        for n in names {
+            set.add(&n, std::fs::read(src.join(&n))?);
+        }
+        let mut timing: serde_json::Value =
+            serde_json::from_slice(&std::fs::read(src.join("timing.json"))?)?;
+        timing["rendered_filter"] = timing["filter"].clone();
+        timing["filter"] = serde_json::Value::String("optimal".into());
+        timing["decomposition_ms"] = serde_json::json!(report.total_ms);
+        timing["present_decomposed_ms"] = serde_json::json!(t.present_ms);
+        set.add("timing.json", serde_json::to_vec_pretty(&timing)?);
+        set.add("decompose.json", serde_json::to_vec_pretty(&report)?);
+        set.commit()?;
+        println!(
+            "{}: rendered on {}, decomposed in {:.0} ms ({} iterations, retinal PSNR over the fit states {:.2} -> {:.2} dB, left eye), presented in {:.2} ms; wrote {}",
+            scene.name,
+            rendered.device_name,
+            report.total_ms,
+            o.iterations,
+            report.eyes[0].iterations[0].psnr_db,
+            report.eyes[0].iterations.last().map_or(0.0, |i| i.psnr_db),
+            t.present_ms,
+            a.out.display()
+        );
+        Ok(())
+    })();
+    let _ = std::fs::remove_dir_all(&tmp);
+    result
+}
+
+pub fn run(a: &RenderArgs) -> anyhow::Result<()> {
     let options = RenderOptions {
-        filter: a.filter.0,
+        filter: a.filter.kind,
         placement: a.placement,
         layer_format: a.layer_format,
         with_copy: false,
         views_per_pass: a.views_per_pass,
     };
+    if a.filter.optimal {
+        return render_optimal(a, options);
+    }
+    crate::render::output::check_writable(&a.out)?;
+    let cal = super::load_calibration(a.calibration.as_ref())?;
+    let scene = crate::scene::obj::load_scene(&a.scene)?;
     let r = crate::render::headless::render_to_dir(
         &a.out,
         &cal,

@@ -315,6 +315,58 @@ impl Renderer {
         Ok(t)
     }
 
+    /// Replaces the layers with `layers` (e.g. a decomposition's, same
+    /// extent and count) and runs the present pass alone over them; the
+    /// display image then shows exactly those layers.
+    pub fn present_layers(&mut self, layers: &Layers) -> Result<FrameTimes> {
+        if layers.extent != self.layout.extent || layers.count != self.layout.layers() {
+            anyhow::bail!(
+                "present_layers: {} layers of {:?} given, the layout has {} of {:?}",
+                layers.count,
+                layers.extent,
+                self.layout.layers(),
+                self.layout.extent
+            );
+        }
+        let bytes: Vec<u8> = match self.options.layer_format {
+            LayerFormat::F16 => layers
+                .texels
+                .iter()
+                .flat_map(|t| t.iter().flat_map(|&v| half::f16::from_f32(v).to_le_bytes()))
+                .collect(),
+            LayerFormat::F32 => layers
+                .texels
+                .iter()
+                .flat_map(|t| t.iter().flat_map(|&v| v.to_le_bytes()))
+                .collect(),
+        };
+        self.colour.upload(&bytes, Access::ShaderRead)?;
+        self.colour_state = Access::ShaderRead;
+        let start = Instant::now();
+        let (display, present, profiler) = (&self.display, &self.present, &mut self.profiler);
+        let display_prev = self.display_state;
+        self.device.submit_and_wait(|cmd| {
+            profiler.begin_frame(cmd);
+            display.barrier(cmd, display_prev, present.display_access());
+            profiler.begin(cmd, "present")?;
+            present.record(cmd, None);
+            profiler.end(cmd)?;
+            Ok(())
+        })?;
+        self.display_state = self.present.display_access();
+        let mut t = FrameTimes {
+            cpu_ms: start.elapsed().as_secs_f64() * 1e3,
+            ..Default::default()
+        };
+        for p in self.profiler.results()? {
+            if p.name == "present" {
+                t.present_ms = p.ms;
+            }
+        }
+        t.gpu_ms = t.present_ms;
+        Ok(t)
+    }
+
     /// The weighted layers of the last frame, linear RGBA.
     pub fn read_layers(&self) -> Result<Layers> {
         let bytes = self
