@@ -11,7 +11,7 @@
 //! functions so that each maps onto one compute pass.
 
 use super::resampler::Resampler;
-use crate::sim::frequency::{Plan, Spectrum};
+use crate::sim::frequency::{Plan, Spectrum, Transfer};
 use crate::sim::retina::AngularGrid;
 use crate::sim::spectral::blur_px;
 use std::sync::Arc;
@@ -29,17 +29,30 @@ pub struct Operator {
     pub weights: Vec<f64>,
     pub resamplers: Vec<Resampler>,
     pub channels: usize,
+    /// K_si's transfer function, [state][plane], built once.
+    pub transfers: Vec<Vec<Transfer>>,
+}
+
+/// The transfer functions of every (state, plane) pair.
+pub fn transfers(
+    plan: &Plan,
+    grid: &AngularGrid,
+    pupil_m: f64,
+    planes_d: &[f64],
+    states_d: &[f64],
+) -> Vec<Vec<Transfer>> {
+    states_d
+        .iter()
+        .map(|&a| {
+            planes_d
+                .iter()
+                .map(|&d| plan.transfer(blur_px(grid, pupil_m, d - a)))
+                .collect()
+        })
+        .collect()
 }
 
 impl Operator {
-    fn blur(&self, s: usize, i: usize) -> f64 {
-        blur_px(
-            &self.grid,
-            self.pupil_m,
-            self.planes_d[i] - self.states_d[s],
-        )
-    }
-
     /// Σ_i OTF_si · X_i for each state, given each plane's spectra.
     pub fn combine_planes(&self, spectra: &[Vec<Spectrum>]) -> Vec<Vec<Spectrum>> {
         (0..self.states_d.len())
@@ -48,7 +61,8 @@ impl Operator {
                     .map(|c| {
                         let mut acc = self.plan.zero_spectrum();
                         for (i, sp) in spectra.iter().enumerate() {
-                            self.plan.accumulate(&mut acc, &sp[c], self.blur(s, i));
+                            self.plan
+                                .accumulate_with(&mut acc, &sp[c], &self.transfers[s][i]);
                         }
                         acc
                     })
@@ -65,7 +79,8 @@ impl Operator {
                     .map(|c| {
                         let mut acc = self.plan.zero_spectrum();
                         for (s, sp) in spectra.iter().enumerate() {
-                            self.plan.accumulate(&mut acc, &sp[c], self.blur(s, i));
+                            self.plan
+                                .accumulate_with(&mut acc, &sp[c], &self.transfers[s][i]);
                         }
                         acc
                     })

@@ -228,9 +228,11 @@ pub fn eye_problem(
         layer_sizes.push([img.width, img.height]);
     }
     let n = states_d.len();
+    let transfers = super::operator::transfers(&plan, &g, pupil_m, &planes_d, &states_d);
     Ok(EyeProblem {
         eye,
         op: Operator {
+            transfers,
             plan,
             grid: g,
             pupil_m,

@@ -145,8 +145,10 @@ impl SpectralEye {
             let dd = self.diopters[i] - accommodation_d;
             let px = blur_px(&self.grid, pupil_m, dd);
             if let Some(s) = s {
+                // One transfer function for all channels.
+                let t = self.plan.transfer(px);
                 for (a, c) in acc.iter_mut().zip(s) {
-                    self.plan.accumulate(a, c, px);
+                    self.plan.accumulate_with(a, c, &t);
                 }
             }
             reports.push(PlaneReport {
@@ -231,12 +233,14 @@ impl SpectralReference {
             .par_iter()
             .zip(&self.diopters)
             .map(|(layers, &d)| {
-                let px = blur_px(&self.grid, pupil_m, d - accommodation_d);
+                let t = self
+                    .plan
+                    .transfer(blur_px(&self.grid, pupil_m, d - accommodation_d));
                 layers
                     .iter()
                     .map(|s| {
                         let mut acc = self.plan.zero_spectrum();
-                        self.plan.accumulate(&mut acc, s, px);
+                        self.plan.accumulate_with(&mut acc, s, &t);
                         self.plan.inverse(acc)
                     })
                     .collect()
