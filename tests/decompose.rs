@@ -367,6 +367,27 @@ fn optimal_beats_tent(scene: &str, name: &str, iterations: usize) {
     assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
     let v: serde_json::Value = serde_json::from_slice(&r.stdout).unwrap();
     let runs = v["runs"].as_array().unwrap();
+    // The text report: one table with both filters side by side.
+    let text = dioptra(&[
+        "simulate",
+        "stack",
+        "--from",
+        render.to_str().unwrap(),
+        "--compare",
+        opt.to_str().unwrap(),
+        "--states",
+        "9",
+    ]);
+    let text = String::from_utf8_lossy(&text.stdout).to_string();
+    let header = text
+        .lines()
+        .find(|l| l.contains("PSNR_dB"))
+        .unwrap_or_else(|| panic!("{text}"));
+    assert!(
+        header.contains("tent") && header.contains("optimal"),
+        "{header}"
+    );
+    assert!(text.contains("decomposition:"), "{text}");
     assert_eq!(runs[0]["filter"], "tent");
     assert_eq!(runs[1]["filter"], "optimal");
     let (t, o) = (
