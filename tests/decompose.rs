@@ -510,3 +510,71 @@ fn render_optimal_presents_the_decomposed_layers() {
     let _ = std::fs::remove_dir_all(&out);
     let _ = std::fs::remove_dir_all(&tent);
 }
+
+fn dot(a: &Images, b: &Images) -> f64 {
+    a.iter()
+        .zip(b)
+        .flat_map(|(x, y)| x.iter().zip(y))
+        .flat_map(|(x, y)| x.iter().zip(y))
+        .map(|(&u, &v)| u as f64 * v as f64)
+        .sum()
+}
+
+/// The resampler is `retina::resample` (an independent implementation of the
+/// same map), and the operator's adjoint is its transpose:
+/// <A x, r> = <x, A^T r> for arbitrary x and r.
+#[test]
+fn resampler_and_adjoint_are_consistent() {
+    use dioptra::sim::blur::Rgb;
+    use dioptra::sim::retina::resample;
+    let (dir, cal) = tent_scene("adjoint");
+    let p = eye_problem(&dir, &cal, 0, &opts(1)).unwrap();
+    let g = p.op.grid;
+    let noise = |n: usize, seed: u64| -> Vec<f32> {
+        let mut s = seed;
+        (0..n)
+            .map(|_| {
+                s = s
+                    .wrapping_mul(6364136223846793005)
+                    .wrapping_add(1442695040888963407);
+                (s >> 40) as f32 / (1u64 << 24) as f32
+            })
+            .collect()
+    };
+    for (pi, r) in p.op.resamplers.iter().enumerate() {
+        let [w, h] = p.layer_sizes[pi];
+        let v = noise(w * h, pi as u64 + 1);
+        let mut img = Rgb::new(w, h);
+        for (q, &x) in img.px.iter_mut().zip(&v) {
+            *q = [x, 0.0, 0.0];
+        }
+        let want = resample(&cal, 0, pi, &img, &g);
+        for (a, b) in r.apply(&v).iter().zip(&want.px) {
+            assert!((a - b[0]).abs() < 1e-6, "plane {pi}: {a} vs {}", b[0]);
+        }
+    }
+    let x: Images = p
+        .layer_sizes
+        .iter()
+        .enumerate()
+        .map(|(i, &[w, h])| {
+            (0..3)
+                .map(|c| noise(w * h, 10 + 3 * i as u64 + c))
+                .collect()
+        })
+        .collect();
+    let r: Images = (0..p.op.states_d.len())
+        .map(|s| {
+            (0..3)
+                .map(|c| noise(g.width * g.height, 100 + 3 * s as u64 + c))
+                .collect()
+        })
+        .collect();
+    let (ax, atr) = (p.op.forward(&x), p.op.adjoint(&r));
+    let (lhs, rhs) = (dot(&ax, &r), dot(&x, &atr));
+    assert!(
+        (lhs - rhs).abs() < 1e-5 * lhs.abs(),
+        "<Ax, r> {lhs} vs <x, A^T r> {rhs}"
+    );
+    let _ = std::fs::remove_dir_all(&dir);
+}
