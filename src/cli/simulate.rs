@@ -384,11 +384,18 @@ fn retina_cmd(a: &RetinaArgs) -> Result<()> {
                 r.plane, r.diopters, r.defocus_d, r.blur_arcmin, r.blur_px, r.ms
             );
         }
-        println!(
-            "skipped {skipped} of {} planes, saving ~{saved_ms:.1} ms ({})",
-            reports.len(),
-            o.skip_timing.describe()
-        );
+        if o.engine == retina::Engine::Frequency {
+            println!(
+                "skipped {skipped} of {} planes (empty layers are not transformed)",
+                reports.len()
+            );
+        } else {
+            println!(
+                "skipped {skipped} of {} planes, saving ~{saved_ms:.1} ms ({})",
+                reports.len(),
+                o.skip_timing.describe()
+            );
+        }
         println!(
             "loaded and resampled in {load_ms:.0} ms, blurred and summed in {blur_ms:.0} ms; wrote {}",
             a.out.display()
