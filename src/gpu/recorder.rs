@@ -118,6 +118,12 @@ impl Recorder {
             .unwrap_or(Access::Undefined)
     }
 
+    /// Records that a one-shot outside any frame (an upload in
+    /// `gpu::image`, which makes its own barriers) left `image` in `access`.
+    pub fn adopt(&mut self, image: &Image, access: Access) {
+        self.states.insert(image.raw, access);
+    }
+
     /// Forgets an image about to be destroyed.
     pub fn forget(&mut self, image: vk::Image) {
         self.states.remove(&image);

@@ -272,7 +272,7 @@ pub fn monitor_image_rgb8(codes: &[[u16; 3]]) -> Vec<u8> {
 mod tests {
     use super::*;
     use crate::calibration::Tile;
-    use crate::render::layout::ViewLayout;
+    use crate::frame_plan::view_layout::ViewLayout;
     use glam::DVec2;
 
     /// laptop.toml with a warped flipped mid tile, a rotated flipped far tile

@@ -9,7 +9,7 @@ use crate::frame_plan::ViewLayout;
 use crate::gpu::frames::FrameRing;
 use crate::gpu::profiler::PassTiming;
 use crate::gpu::recorder::{Recorder, Step};
-use crate::gpu::{Device, Image, ImageDesc};
+use crate::gpu::{Access, Device, Image, ImageDesc};
 use crate::optics::{FilterKind, StoredDepthFilter};
 use crate::passes::blit_pass::clear_display_step;
 use crate::passes::{
@@ -349,6 +349,49 @@ impl Renderer {
     /// Barriers the recorder has recorded so far.
     pub fn barriers_recorded(&self) -> u64 {
         self.recorder.barriers
+    }
+
+    /// Replaces the layers with `layers` (e.g. a decomposition's, same
+    /// extent and count) and runs the present pass alone over them; the
+    /// display image then shows exactly those layers.
+    pub fn present_layers(&mut self, layers: &Layers) -> Result<FrameTimes> {
+        if layers.extent != self.layout.extent || layers.count != self.layout.layers() {
+            anyhow::bail!(
+                "present_layers: {} layers of {:?} given, the layout has {} of {:?}",
+                layers.count,
+                layers.extent,
+                self.layout.layers(),
+                self.layout.extent
+            );
+        }
+        let bytes: Vec<u8> = match self.options.layer_format {
+            LayerFormat::F16 => layers
+                .texels
+                .iter()
+                .flat_map(|t| t.iter().flat_map(|&v| half::f16::from_f32(v).to_le_bytes()))
+                .collect(),
+            LayerFormat::F32 => layers
+                .texels
+                .iter()
+                .flat_map(|t| t.iter().flat_map(|&v| v.to_le_bytes()))
+                .collect(),
+        };
+        // Nothing in flight may still read the layers being replaced.
+        self.ring.wait_all()?;
+        self.colour.upload(&bytes, Access::ShaderRead)?;
+        self.recorder.adopt(&self.colour, Access::ShaderRead);
+        let start = Instant::now();
+        let frame = self.begin()?;
+        let steps = self.present.steps(None);
+        let s = self.ring.slot(frame.slot);
+        let (cmd, profiler) = (s.cmd, &mut s.profiler);
+        self.recorder.record(cmd, Some(profiler), steps)?;
+        self.ring.submit(frame.slot, None, None)?;
+        let timings = self.ring.wait(frame.slot)?;
+        let mut t = FrameTimes::from_timings(&timings);
+        t.cpu_ms = start.elapsed().as_secs_f64() * 1e3;
+        t.gpu_ms = t.present_ms;
+        Ok(t)
     }
 
     /// The weighted layers of the last frame, linear RGBA.

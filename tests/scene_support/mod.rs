@@ -4,7 +4,7 @@
 #![allow(dead_code)] // not every test binary uses every helper
 
 use dioptra::calibration::Calibration;
-use dioptra::render::layout::ViewLayout;
+use dioptra::frame_plan::view_layout::ViewLayout;
 use glam::{DMat4, DVec3, DVec4};
 
 /// The eye (nodal point) and unit direction of the ray through the centre of
@@ -57,7 +57,7 @@ pub fn temp_dir(name: &str) -> std::path::PathBuf {
 /// One layer pixel's width (m) at `distance_m` from the eyes, for view `view`.
 pub fn pixel_width_at(
     cal: &Calibration,
-    view: &dioptra::render::layout::ViewParams,
+    view: &dioptra::frame_plan::view_layout::ViewParams,
     distance_m: f64,
 ) -> f64 {
     let rect = &cal.planes[view.plane].rect;
