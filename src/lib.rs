@@ -9,5 +9,6 @@ pub mod optics;
 pub mod passes;
 pub mod render;
 pub mod scene;
+pub mod selftest;
 pub mod sim;
 pub mod stats;

@@ -5,6 +5,7 @@ pub mod calibration;
 pub mod info;
 pub mod render;
 pub mod run;
+pub mod selftest;
 pub mod simulate;
 pub mod weights;
 
@@ -38,6 +39,8 @@ pub enum Command {
     /// Benchmarks (validation off).
     #[command(subcommand)]
     Bench(bench::BenchCommand),
+    /// The conformance core against the CPU references on this device, validation on.
+    Selftest(selftest::SelftestArgs),
     /// Retinal-image simulation: apparent focus, retinal images.
     #[command(subcommand)]
     Simulate(simulate::SimulateCommand),
@@ -51,6 +54,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Info => info::run(),
         Command::Run(a) => run::run(&a),
         Command::Bench(c) => bench::run(&c),
+        Command::Selftest(a) => selftest::run(&a),
         Command::Simulate(c) => simulate::run(&c),
     }
 }

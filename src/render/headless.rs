@@ -14,7 +14,7 @@ use crate::render::output::{check_writable, png_rgb16, png_rgb8, OutputSet};
 use crate::render::present_reference::Layers;
 use crate::render::renderer::{FrameTimes, RenderOptions, Renderer};
 use crate::scene::Scene;
-use crate::stats::median;
+use crate::stats::{median, percentile};
 use anyhow::Result;
 use std::path::Path;
 
@@ -180,6 +180,14 @@ pub fn write_outputs(
             "present": median(col(|t| t.present_ms)),
             "gpu": median(col(|t| t.gpu_ms)),
             "cpu": median(col(|t| t.cpu_ms)),
+        },
+        // Nearest rank: with 200 frames the third slowest, past the first frame's JIT.
+        "p99_ms": {
+            "scene": percentile(col(|t| t.scene_ms), 99.0),
+            "filter": percentile(col(|t| t.filter_ms), 99.0),
+            "present": percentile(col(|t| t.present_ms), 99.0),
+            "gpu": percentile(col(|t| t.gpu_ms), 99.0),
+            "cpu": percentile(col(|t| t.cpu_ms), 99.0),
         },
         "per_frame": r.times,
     });
