@@ -1,0 +1,61 @@
+//! `tools/gpu-check --quick` end to end on lavapipe: every step runs and the
+//! summary reports every self-test check as passed. Slow (about a minute
+//! here), so not in the default suite: `cargo test --test selftest_gpu_check -- --ignored`.
+
+use std::process::Command;
+
+#[test]
+#[ignore]
+fn gpu_check_quick_writes_a_passing_summary() {
+    let out = std::env::temp_dir().join(format!("dioptra-gpu-check-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&out);
+    let o = Command::new(concat!(env!("CARGO_MANIFEST_DIR"), "/tools/gpu-check"))
+        .arg(&out)
+        .args(["--quick", "--bin", env!("CARGO_BIN_EXE_dioptra")])
+        .output()
+        .unwrap();
+    let log = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success(),
+        "gpu-check failed:\n{log}\n{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    for check in [
+        "depth-filter",
+        "markers",
+        "display",
+        "intensity",
+        "validation",
+    ] {
+        assert!(
+            summary
+                .lines()
+                .any(|l| l.starts_with(&format!("| {check} | pass | "))),
+            "{check} not passed in:\n{summary}"
+        );
+    }
+    for step in ["info", "selftest", "bench", "render"] {
+        assert!(
+            summary
+                .lines()
+                .any(|l| l.starts_with(&format!("| {step} | 0 | "))),
+            "step {step} not clean in:\n{summary}"
+        );
+    }
+    // What a device machine's $OUT gives back: at most 8 files, no folders.
+    let files: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap())
+        .collect();
+    assert!(files.len() <= 8 && files.iter().all(|e| e.file_type().unwrap().is_file()));
+    let timing: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("timing.json")).unwrap()).unwrap();
+    let (median, p99) = (
+        timing["median_ms"]["gpu"].as_f64().unwrap(),
+        timing["p99_ms"]["gpu"].as_f64().unwrap(),
+    );
+    assert!(median > 0.0 && p99 >= median, "median {median}, p99 {p99}");
+    assert!(summary.contains(&format!("| whole frame (GPU) | {median:.3} | {p99:.3} |")));
+    let _ = std::fs::remove_dir_all(&out);
+}
