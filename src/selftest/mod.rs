@@ -169,10 +169,8 @@ pub fn general_calibration() -> Calibration {
             1,
         )
         .replacen("height_px = 800", "height_px = 1200", 1);
-    let cal = Calibration::from_toml(&text, "general.toml", None)
-        .expect("the general test calibration is valid");
-    debug_assert!(!cal.tile(0, 1).warp.is_identity() && cal.tile(1, 2).rotation.0 == 1);
-    cal
+    Calibration::from_toml(&text, "general.toml", None)
+        .expect("the general test calibration is valid")
 }
 
 /// The whole self-test's outcome.
@@ -231,4 +229,17 @@ pub fn run_all(
         passed,
         total_s: start.elapsed().as_secs_f64(),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn general_calibration_warps_rotates_and_flips() {
+        let cal = super::general_calibration();
+        assert!(!cal.tile(0, 1).warp.is_identity());
+        assert!(cal.tile(0, 1).flip_y);
+        assert_eq!(cal.tile(1, 2).rotation.0, 1);
+        assert!(cal.tile(1, 2).flip_x);
+        assert_eq!(cal.monitor.height_px, 1200);
+    }
 }
