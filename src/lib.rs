@@ -12,5 +12,6 @@ pub mod passes;
 pub mod plot_font;
 pub mod render;
 pub mod scene;
+pub mod selftest;
 pub mod sim;
 pub mod stats;

@@ -6,6 +6,7 @@ pub mod decompose;
 pub mod info;
 pub mod render;
 pub mod run;
+pub mod selftest;
 pub mod simulate;
 pub mod weights;
 
@@ -39,6 +40,8 @@ pub enum Command {
     /// Benchmarks (validation off).
     #[command(subcommand)]
     Bench(bench::BenchCommand),
+    /// The conformance core against the CPU references on this device, validation on.
+    Selftest(selftest::SelftestArgs),
     /// Retinal-image simulation: apparent focus, retinal images.
     #[command(subcommand)]
     Simulate(simulate::SimulateCommand),
@@ -55,6 +58,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Info => info::run(),
         Command::Run(a) => run::run(&a),
         Command::Bench(c) => bench::run(&c),
+        Command::Selftest(a) => selftest::run(&a),
         Command::Simulate(c) => simulate::run(&c),
         Command::Decompose(a) => decompose::run(&a),
     }
