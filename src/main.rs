@@ -14,9 +14,9 @@ fn main() -> ExitCode {
                 let _ = e.print();
                 return ExitCode::SUCCESS;
             }
-            // One line: clap's first, without the usage block.
-            let text = e.render().to_string();
-            eprintln!("{}", text.lines().next().unwrap_or("error: bad arguments"));
+            // clap's whole message: its first line alone can lack the
+            // argument's name (a missing required argument is named below it).
+            let _ = e.print();
             return ExitCode::from(2);
         }
     };

@@ -14,11 +14,17 @@ fn stdout(o: &Output) -> String {
     String::from_utf8_lossy(&o.stdout).into_owned()
 }
 
-/// Failed with a non-zero exit and exactly one line on stderr containing `parts`.
+/// Failed with a non-zero exit and exactly one line on stderr containing
+/// `parts`; usage errors (exit 2) are clap's whole message, which can name
+/// the argument below its first line.
 fn fails_with(o: &Output, parts: &[&str]) {
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success(), "succeeded: {}", stdout(o));
-    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    if o.status.code() != Some(2) {
+        assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    } else {
+        assert!(err.starts_with("error: "), "{err}");
+    }
     for p in parts {
         assert!(err.contains(p), "'{err}' lacks '{p}'");
     }

@@ -28,6 +28,15 @@ pub const EYE_NAMES: [&str; 2] = ["left", "right"];
 /// Default near clip (m): nearer than anything a 2-D-eye display can focus.
 pub const DEFAULT_NEAR_CLIP_M: f64 = 0.05;
 
+/// The most planes the depth filter takes (its constant arrays in
+/// shaders/depth_filter.glsl and src/passes/filter_params.rs are this long).
+pub const MAX_PLANES: usize = 32;
+
+/// The widest or tallest monitor: blits and viewports take signed 32-bit
+/// offsets. (The device's own, usually far smaller, limit is checked against
+/// the calibration in src/render/device_limits.rs.)
+pub const MAX_MONITOR_PX: u32 = i32::MAX as u32;
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Monitor {
     pub width_px: u32,
@@ -79,6 +88,8 @@ pub struct Calibration {
     pub planes: Vec<Plane>,
     /// Indexed eye * planes + plane.
     pub tiles: Vec<Tile>,
+    /// The `[[tiles]]` entry each of `tiles` came from, for messages.
+    pub tile_file_index: Vec<usize>,
     pub dither: bool,
     /// Problems that do not stop the display working.
     pub warnings: Vec<String>,
@@ -116,8 +127,10 @@ impl Calibration {
     ) -> Result<Self, CalibrationError> {
         let value: toml::Value = toml::from_str(text).map_err(|e| parse_error(origin, text, &e))?;
         check_finite(origin, "", &value)?;
+        // Through serde_path_to_error, so a type error names its key.
         let file: CalibrationFile =
-            toml::from_str(text).map_err(|e| parse_error(origin, text, &e))?;
+            serde_path_to_error::deserialize(toml::de::Deserializer::new(text))
+                .map_err(|e| typed_error(origin, text, &e))?;
         Builder { origin, base_dir }.build(file)
     }
 
@@ -188,6 +201,27 @@ fn parse_error(origin: &str, text: &str, e: &toml::de::Error) -> CalibrationErro
     CalibrationError::new(origin, place.unwrap_or_default(), e.message())
 }
 
+/// A value of the wrong type, a missing or unknown key: the key's dotted
+/// path (`planes[0].distance_m`; the enclosing table for missing and unknown
+/// keys), then where it is and serde's message.
+fn typed_error(
+    origin: &str,
+    text: &str,
+    e: &serde_path_to_error::Error<toml::de::Error>,
+) -> CalibrationError {
+    let path = e.path().to_string();
+    let place = parse_error(origin, text, e.inner());
+    if path == "." || path.is_empty() {
+        return place;
+    }
+    let problem = if place.key.is_empty() {
+        place.problem
+    } else {
+        format!("{}: {}", place.key, place.problem)
+    };
+    CalibrationError::new(origin, path, problem)
+}
+
 /// NaN and infinity are legal TOML; they are never a legal calibration value.
 fn check_finite(origin: &str, key: &str, v: &toml::Value) -> Result<(), CalibrationError> {
     match v {
@@ -235,6 +269,17 @@ impl Builder<'_> {
         if m.width_px == 0 || m.height_px == 0 {
             return Err(self.err("monitor", "resolution must be at least 1x1 pixels"));
         }
+        for (k, v) in [
+            ("monitor.width_px", m.width_px),
+            ("monitor.height_px", m.height_px),
+        ] {
+            if v > MAX_MONITOR_PX {
+                return Err(self.err(
+                    k,
+                    format!("{v} is more than {MAX_MONITOR_PX} (image offsets are signed 32-bit)"),
+                ));
+            }
+        }
         self.positive("monitor.pixel_pitch_mm", m.pixel_pitch_mm)?;
         self.positive("monitor.refresh_hz", m.refresh_hz)?;
         if !(1..=16).contains(&m.bits_per_channel) {
@@ -272,6 +317,15 @@ impl Builder<'_> {
         if f.planes.is_empty() {
             return Err(self.err("planes", "at least one plane is needed"));
         }
+        if f.planes.len() > MAX_PLANES {
+            return Err(self.err(
+                "planes",
+                format!(
+                    "{} planes: the depth filter supports at most {MAX_PLANES}",
+                    f.planes.len()
+                ),
+            ));
+        }
         let mut planes: Vec<Plane> = Vec::with_capacity(f.planes.len());
         for (i, p) in f.planes.iter().enumerate() {
             let plane = self.plane(i, p, m.bits_per_channel)?;
@@ -304,7 +358,7 @@ impl Builder<'_> {
             planes.push(plane);
         }
 
-        let tiles = self.tiles(&f.tiles, &planes, &monitor)?;
+        let (tiles, tile_file_index) = self.tiles(&f.tiles, &planes, &monitor)?.into_iter().unzip();
         let mut cal = Calibration {
             origin: self.origin.to_string(),
             name: f.name.unwrap_or_else(|| "unnamed".into()),
@@ -313,6 +367,7 @@ impl Builder<'_> {
             eyes,
             planes,
             tiles,
+            tile_file_index,
             dither: f.intensity.dither.unwrap_or(true),
             warnings: Vec::new(),
         };
@@ -451,7 +506,7 @@ impl Builder<'_> {
         files: &[TileFile],
         planes: &[Plane],
         monitor: &Monitor,
-    ) -> Result<Vec<Tile>, CalibrationError> {
+    ) -> Result<Vec<(Tile, usize)>, CalibrationError> {
         let n = planes.len();
         let mut slots: Vec<Option<(usize, Tile)>> = vec![None; 2 * n];
         for (i, t) in files.iter().enumerate() {
@@ -549,7 +604,7 @@ impl Builder<'_> {
             .into_iter()
             .enumerate()
             .map(|(k, s)| {
-                s.map(|(_, t)| t).ok_or_else(|| {
+                s.map(|(i, t)| (t, i)).ok_or_else(|| {
                     self.err(
                         "tiles",
                         format!(

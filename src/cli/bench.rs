@@ -1,6 +1,7 @@
 //! `dioptra bench ...`: benchmarks on the Vulkan device (validation off).
 
 use crate::bench::filter::{self, BenchOptions};
+use anyhow::Context;
 use clap::{Args, Subcommand};
 use std::path::PathBuf;
 
@@ -52,6 +53,7 @@ pub fn run(c: &BenchCommand) -> anyhow::Result<()> {
                 max_planes: a.max_planes,
                 progress: true,
             };
+            crate::render::output::check_writable(&a.out).context("--out")?;
             let report = filter::run_to_dir(&a.out, &opts)?;
             print!("{}", filter::table(&report));
             println!("wrote {}", a.out.join("bench.{csv,json,png}").display());
@@ -63,6 +65,7 @@ pub fn run(c: &BenchCommand) -> anyhow::Result<()> {
             } else {
                 crate::sim::retina::SkipTiming::Estimate
             };
+            crate::render::output::check_writable(&a.out).context("--out")?;
             let rows = crate::bench::simulate::run(&a.out, a.from.as_deref(), a.states, skip)?;
             println!("scene\tgrid\tdisplay ms/state\treference ms/state\tskipped\tsaved ms/state");
             for r in &rows {

@@ -16,6 +16,16 @@ pub fn run() -> anyhow::Result<()> {
         println!("device: {} ({:?})", i.name, i.device_type);
         println!("  api version: {}", version_string(i.api_version));
         println!("  maxMultiviewViewCount: {}", i.max_multiview_view_count);
+        println!("  maxImageDimension2D: {}", i.max_image_dimension_2d);
+        println!("  maxImageArrayLayers: {}", i.max_image_array_layers);
+        println!(
+            "  maxFramebufferWidth, Height: {}, {}",
+            i.max_framebuffer[0], i.max_framebuffer[1]
+        );
+        println!(
+            "  largest device-local heap: {} MiB",
+            i.device_local_heap_bytes >> 20
+        );
         println!(
             "  timestamps: {} (period {} ns, {} valid bits)",
             yes(i.timestamp_valid_bits > 0),

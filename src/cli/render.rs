@@ -50,7 +50,14 @@ impl std::str::FromStr for FilterArg {
 }
 
 pub fn run(a: &RenderArgs) -> anyhow::Result<()> {
-    crate::render::output::check_writable(&a.out)?;
+    use anyhow::Context;
+    if a.frames == 0 {
+        anyhow::bail!("--frames 0: must be at least 1");
+    }
+    if a.views_per_pass == Some(0) {
+        anyhow::bail!("--views-per-pass 0: must be at least 1");
+    }
+    crate::render::output::check_writable(&a.out).context("--out")?;
     let cal = super::load_calibration(a.calibration.as_ref())?;
     let scene = crate::scene::obj::load_scene(&a.scene)?;
     let options = RenderOptions {

@@ -89,7 +89,46 @@ fn parse_stall(s: &str) -> Result<(u64, Stall), String> {
     Ok((f, Stall::Ms(ms)))
 }
 
+/// What to do when no compositor answers. winit's message carries the
+/// source location of its own code, which says nothing to a user: dropped.
+fn no_display_server(winit: &str) -> anyhow::Error {
+    let reason = match winit.find("os error at ") {
+        Some(i) => {
+            let rest = &winit[i + "os error at ".len()..];
+            // "FILE.rs:LINE: reason"
+            rest.find(".rs:")
+                .and_then(|j| rest[j + 4..].find(": ").map(|k| &rest[j + 4 + k + 2..]))
+                .unwrap_or(rest)
+        }
+        None => winit,
+    };
+    anyhow::anyhow!(
+        "no display server to open a window on ({}): start a compositor and set \
+         WAYLAND_DISPLAY (without a monitor: `weston --backend=headless-backend.so`), \
+         or render offscreen with `dioptra render`",
+        reason.trim().trim_end_matches('.')
+    )
+}
+
 pub fn run(a: &RunArgs) -> Result<()> {
+    if a.frames == Some(0) {
+        bail!("--frames 0: must be at least 1");
+    }
+    // Every output is checked (or opened) before the window and the first frame.
+    if let Some(p) = &a.stats {
+        crate::render::output::check_file_writable(p).context("--stats")?;
+    }
+    let mut sync: Option<Box<dyn Write>> = match &a.sync_out {
+        None => None,
+        Some(p) if p.as_os_str() == "-" => Some(Box::new(std::io::stdout())),
+        Some(p) => Some(Box::new(
+            std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(p)
+                .with_context(|| format!("--sync-out: {}: cannot open", p.display()))?,
+        )),
+    };
     let cal = super::load_calibration(a.calibration.as_ref())?;
     let scene = crate::scene::obj::load_scene(&a.scene)?;
     if let Some(hz) = a.refresh_hz {
@@ -97,8 +136,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
             bail!("--refresh-hz: must be > 0, got {hz}");
         }
     }
-    let mut event_loop = EventLoop::new()
-        .context("cannot reach a display server (is WAYLAND_DISPLAY or DISPLAY set?)")?;
+    let mut event_loop = EventLoop::new().map_err(|e| no_display_server(&e.to_string()))?;
     let mut events = WindowEvents {
         want: WindowWanted {
             fullscreen: !a.windowed,
@@ -173,18 +211,6 @@ pub fn run(a: &RunArgs) -> Result<()> {
             Some(p) => PacerConfig::measured(p as u64),
             None => PacerConfig::new((1e9 / nominal_hz) as u64),
         });
-        let mut sync: Option<Box<dyn Write>> = match &a.sync_out {
-            None => None,
-            Some(p) if p.as_os_str() == "-" => Some(Box::new(std::io::stdout())),
-            Some(p) => Some(Box::new(
-                std::fs::OpenOptions::new()
-                    .create(true)
-                    .append(true)
-                    .write(true)
-                    .open(p)
-                    .with_context(|| format!("{}: cannot open", p.display()))?,
-            )),
-        };
         let planes = a.sequential.then_some(cal.planes.len());
         let mut records = Vec::new();
         let mut frame_loop = FrameLoop::default();

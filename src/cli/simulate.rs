@@ -154,6 +154,8 @@ pub fn run(c: &SimulateCommand) -> Result<()> {
     }
 }
 
+use crate::render::output::check_file_writable;
+
 fn positive_pupil(mm: f64) -> Result<()> {
     if !(mm.is_finite() && mm > 0.0) {
         bail!("--pupil-mm: must be finite and > 0, got {mm}");
@@ -169,6 +171,9 @@ fn wavelength(nm: f64) -> Result<f64> {
 }
 
 fn atf(a: &AtfArgs) -> Result<()> {
+    if let Some(p) = &a.plot {
+        check_file_writable(p).context("--plot")?;
+    }
     let given: Vec<f64> = match (&a.calibration, &a.planes) {
         (Some(path), _) => crate::calibration::Calibration::load(path)?
             .planes
@@ -278,6 +283,7 @@ fn write_file(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 fn retina_cmd(a: &RetinaArgs) -> Result<()> {
+    check_file_writable(&a.out).context("--out")?;
     positive_pupil(a.pupil_mm)?;
     if !a.accommodation_d.is_finite() {
         bail!(
@@ -369,6 +375,9 @@ fn retina_cmd(a: &RetinaArgs) -> Result<()> {
 
 fn stack_cmd(a: &StackArgs) -> Result<()> {
     use crate::sim::stack;
+    if let Some(out) = &a.out {
+        crate::render::output::check_writable(out).context("--out")?;
+    }
     positive_pupil(a.pupil_mm)?;
     if !(a.margin_d.is_finite() && a.margin_d >= 0.0) {
         bail!("--margin-d: must be finite and >= 0, got {}", a.margin_d);

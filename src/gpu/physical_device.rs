@@ -17,6 +17,14 @@ pub struct DeviceInfo {
     pub max_multiview_view_count: u32,
     /// maxViewportDimensions.
     pub max_viewport: [u32; 2],
+    pub max_image_dimension_2d: u32,
+    pub max_image_array_layers: u32,
+    /// maxFramebufferWidth, maxFramebufferHeight.
+    pub max_framebuffer: [u32; 2],
+    pub max_storage_buffer_range: u32,
+    pub max_compute_work_group_count: [u32; 3],
+    /// The largest DEVICE_LOCAL memory heap (bytes).
+    pub device_local_heap_bytes: u64,
     pub max_multiview_instance_index: u32,
     /// Nanoseconds per timestamp tick.
     pub timestamp_period: f32,
@@ -151,6 +159,13 @@ fn query_info(instance: &Instance, raw: vk::PhysicalDevice) -> Result<Option<Dev
         .filter_map(|e| e.extension_name_as_c_str().ok())
         .map(|n| n.to_string_lossy().into_owned())
         .collect();
+    let memory = unsafe { vk_instance.get_physical_device_memory_properties(raw) };
+    let device_local_heap_bytes = memory.memory_heaps[..memory.memory_heap_count as usize]
+        .iter()
+        .filter(|h| h.flags.contains(vk::MemoryHeapFlags::DEVICE_LOCAL))
+        .map(|h| h.size)
+        .max()
+        .unwrap_or(0);
     let has = |n: &CStr| extensions.iter().any(|e| *e == *n.to_string_lossy());
 
     Ok(Some(DeviceInfo {
@@ -163,6 +178,15 @@ fn query_info(instance: &Instance, raw: vk::PhysicalDevice) -> Result<Option<Dev
         api_version: props.api_version,
         max_multiview_view_count: multiview.max_multiview_view_count,
         max_viewport: props.limits.max_viewport_dimensions,
+        max_image_dimension_2d: props.limits.max_image_dimension2_d,
+        max_image_array_layers: props.limits.max_image_array_layers,
+        max_framebuffer: [
+            props.limits.max_framebuffer_width,
+            props.limits.max_framebuffer_height,
+        ],
+        max_storage_buffer_range: props.limits.max_storage_buffer_range,
+        max_compute_work_group_count: props.limits.max_compute_work_group_count,
+        device_local_heap_bytes,
         max_multiview_instance_index: multiview.max_multiview_instance_index,
         timestamp_period: props.limits.timestamp_period,
         timestamp_valid_bits: family.timestamp_valid_bits,

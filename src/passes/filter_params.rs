@@ -2,7 +2,8 @@
 
 use crate::optics::{FilterKind, StoredDepthFilter};
 
-pub const MAX_PLANES: usize = 32;
+/// Checked where the calibration is read (src/calibration/mod.rs).
+pub use crate::calibration::MAX_PLANES;
 
 /// std430 layout of the `DepthFilter` buffer.
 #[repr(C)]

@@ -58,6 +58,7 @@ pub fn render(
         }
     };
     ctx.check_validation()?;
+    crate::render::lit_check::check(cal, scene, &rendered.layers, &rendered.display)?;
     Ok(Rendered {
         validation_errors: ctx.validation.errors(),
         ..rendered

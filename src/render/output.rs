@@ -114,6 +114,38 @@ fn probe(dir: &Path) -> Result<()> {
     Ok(())
 }
 
+/// Checks, before any work, that the file `path` can be written: its folder
+/// exists and takes a probe file (created, then removed), and `path` itself,
+/// when it exists, is a file open for writing (opened without truncating).
+/// For outputs written through a temporary file in the same folder, and
+/// for files appended to.
+pub fn check_file_writable(path: &Path) -> Result<()> {
+    if path.as_os_str().is_empty() || path.file_name().is_none() {
+        bail!("{}: cannot write: not a file name", path.display());
+    }
+    let dir = match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if !dir.is_dir() {
+        bail!(
+            "{}: cannot write: {}: no such folder",
+            path.display(),
+            dir.display()
+        );
+    }
+    if path.is_dir() {
+        bail!("{}: cannot write: a folder is in the way", path.display());
+    }
+    if path.exists() {
+        fs::OpenOptions::new()
+            .append(true)
+            .open(path)
+            .map_err(|e| fail(path.display(), "cannot write", e))?;
+    }
+    probe(&dir).map_err(|e| anyhow!("{}: cannot write: {e}", path.display()))
+}
+
 /// Files to write into one folder, all or nothing (see the module docs).
 #[derive(Debug)]
 pub struct OutputSet {

@@ -101,6 +101,12 @@ impl Renderer {
         scene: &Scene,
         options: RenderOptions,
     ) -> Result<Self> {
+        // Before any image is made.
+        crate::render::device_limits::check(
+            cal,
+            &crate::render::device_limits::DeviceLimits::of(device.info()),
+            &options,
+        )?;
         let device_max = device.info().max_multiview_view_count as usize;
         let max_views = options
             .views_per_pass

@@ -197,6 +197,8 @@ fn non_negative3(origin: &str, key: &str, v: [f32; 3]) -> Result<Vec3> {
 
 fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
     let mut s = Scene::new(file.name.as_deref().unwrap_or(origin));
+    // Maps that failed to load: warned about once per file, not per object.
+    let mut failed_maps: Vec<std::path::PathBuf> = Vec::new();
     let mut declared = Effects::default();
     for (i, e) in file.effects.iter().enumerate() {
         if !declared.set(e) {
@@ -325,14 +327,20 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
             if let Some(t) = &m.texture {
                 // Under a map the colour defaults to white: the map alone is
                 // the reflectance. A map that cannot be loaded is a warning.
-                match texture::load_once(&mut s.textures, &base.join(t)) {
-                    Ok(i) => {
-                        material.texture = Some(i);
-                        if !colour_given {
-                            material.colour = Vec3::ONE;
+                let path = base.join(t);
+                if !failed_maps.contains(&path) {
+                    match texture::load_once(&mut s.textures, &path) {
+                        Ok(i) => {
+                            material.texture = Some(i);
+                            if !colour_given {
+                                material.colour = Vec3::ONE;
+                            }
+                        }
+                        Err(w) => {
+                            eprintln!("warning: {origin}: {}: {w}", key("material.texture"));
+                            failed_maps.push(path);
                         }
                     }
-                    Err(w) => eprintln!("warning: {origin}: {}: {w}", key("material.texture")),
                 }
             }
         }
