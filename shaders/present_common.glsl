@@ -59,6 +59,13 @@ uint encode(float y, float threshold) {
     uint plane = pc.lut_base / (pc.max_code + 1u);
     uint k = min(uint(sqrt(y) * float(INDEX_BUCKETS)), INDEX_BUCKETS);
     uint c = lut_index[plane * (INDEX_BUCKETS + 1u) + k];
+    // Deep monitors put many codes in one bucket (about 60 near white at 16
+    // bits): a binary search up to the next bucket's start, not a scan.
+    uint hi = k < INDEX_BUCKETS ? lut_index[plane * (INDEX_BUCKETS + 1u) + k + 1u] : pc.max_code;
+    while (c < hi) {
+        uint mid = (c + hi + 1u) / 2u;
+        if (lut[pc.lut_base + mid] <= y) c = mid; else hi = mid - 1u;
+    }
     // The scans make the result exact whatever sqrt's rounding did.
     while (c > 0u && lut[pc.lut_base + c] > y) c--;
     while (c < pc.max_code && lut[pc.lut_base + c + 1u] <= y) c++;

@@ -385,3 +385,86 @@ fn synchronization_validation_is_clean() {
         .iter()
         .all(|t| t.scene_ms > 0.0 && t.filter_ms > 0.0 && t.present_ms > 0.0 && t.copy_ms > 0.0));
 }
+
+/// Monitors deeper than 8 bits: the display image (16-bit UNORM holding
+/// code / max code) read back and written as a 16-bit `display.png` gives the
+/// codes the CPU present reference gives on the GPU's own layers, within
+/// the same bound as at 8 bits (every code within 1, at most 0.3 % off by one).
+#[test]
+fn deep_monitors_match_cpu_present_reference_through_display_png() {
+    for bits in [10u32, 12, 16] {
+        let text = std::fs::read_to_string(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/calibration/laptop.toml"
+        ))
+        .unwrap()
+        .replacen(
+            "bits_per_channel = 8",
+            &format!("bits_per_channel = {bits}"),
+            1,
+        );
+        let cal = Calibration::from_toml(&text, "deep.toml", None).unwrap();
+        let scene = builtin::default_scene();
+        let o = opts(Some(FilterKind::Tent), Placement::Fused, LayerFormat::F16);
+        let out = std::env::temp_dir().join(format!(
+            "dioptra-conformance-{}-deep{bits}",
+            std::process::id()
+        ));
+        let _ = std::fs::remove_dir_all(&out);
+        let r = dioptra::render::headless::render_to_dir(
+            &out,
+            &cal,
+            &scene,
+            o,
+            1,
+            &ContextOptions::validating(),
+        )
+        .expect("render");
+        assert_eq!(r.validation_errors, 0);
+        let max = (1u32 << bits) - 1;
+        let want = present_reference::present(&cal, &r.layers);
+        // display.png: 16-bit RGB, the codes scaled to the full range.
+        let decoder = png::Decoder::new(std::fs::File::open(out.join("display.png")).unwrap());
+        let mut reader = decoder.read_info().unwrap();
+        let mut buf = vec![0; reader.output_buffer_size()];
+        let info = reader.next_frame(&mut buf).unwrap();
+        assert_eq!(info.bit_depth, png::BitDepth::Sixteen, "{bits} bits");
+        assert_eq!(info.color_type, png::ColorType::Rgb);
+        assert_eq!(
+            (info.width, info.height),
+            (cal.monitor.width_px, cal.monitor.height_px)
+        );
+        let png_codes: Vec<u32> = buf[..info.buffer_size()]
+            .chunks_exact(2)
+            .map(|b| u16::from_be_bytes([b[0], b[1]]) as u32)
+            .map(|v| ((v as f64) * max as f64 / 65535.0).round() as u32)
+            .collect();
+        let mut off = 0usize;
+        let mut top = 0u32;
+        for (i, w) in want.iter().enumerate() {
+            for c in 0..3 {
+                let (gpu, png, cpu) = (r.display[i][c] as u32, png_codes[3 * i + c], w[c] as u32);
+                assert_eq!(
+                    gpu, png,
+                    "{bits} bits: pixel {i} channel {c}: read back vs PNG"
+                );
+                let d = gpu.abs_diff(cpu);
+                assert!(
+                    d <= 1,
+                    "{bits} bits: pixel {i} channel {c}: GPU {gpu} vs CPU {cpu}"
+                );
+                off += d as usize;
+                top = top.max(gpu);
+            }
+        }
+        // The codes use the deep range (not 8-bit codes in a 16-bit file).
+        assert!(top > max / 2, "{bits} bits: brightest code {top}");
+        let lit = want.iter().filter(|p| p.iter().any(|&c| c > 0)).count();
+        assert!(lit > 100_000, "{bits} bits: only {lit} lit pixels");
+        assert!(
+            off * 1000 <= 3 * want.len(),
+            "{bits} bits: {off} codes off by one"
+        );
+        std::fs::remove_dir_all(&out).unwrap();
+    }
+}

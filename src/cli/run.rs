@@ -65,6 +65,9 @@ pub struct RunArgs {
     pub resize_storm: u32,
     #[arg(long)]
     pub device: Option<String>,
+    /// Run on a surface that shows fewer bits per channel than the monitor has.
+    #[arg(long)]
+    pub allow_lower_depth: bool,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -181,7 +184,23 @@ pub fn run(a: &RunArgs) -> Result<()> {
         .unwrap_or(cal.monitor.refresh_hz);
     let clock = SystemClock::new();
     let records = {
-        let surface = Surface::new(ctx.instance(), display_handle, window_handle)?;
+        let mut surface = Surface::new(ctx.instance(), display_handle, window_handle)?;
+        // Before any frame: a surface shallower than the monitor is refused
+        // unless allowed, in one line.
+        let bits = cal.monitor.bits_per_channel;
+        let shown = crate::gpu::surface_format::choose(
+            &surface.formats(&ctx.device)?,
+            bits,
+            a.allow_lower_depth,
+        )?;
+        if shown.bits < bits {
+            eprintln!(
+                "warning: the surface shows {} bits per channel, the monitor {bits}: codes lose their low {} bits",
+                shown.bits,
+                bits - shown.bits
+            );
+        }
+        surface.bits = bits;
         let options = RenderOptions {
             filter: Some(FilterKind::Tent),
             placement: Placement::Fused,

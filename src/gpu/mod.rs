@@ -15,6 +15,7 @@ pub mod profiler;
 pub mod sampler;
 pub mod shader;
 pub mod surface;
+pub mod surface_format;
 pub mod swapchain;
 
 pub use barrier::Access;

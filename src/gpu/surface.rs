@@ -10,6 +10,8 @@ use std::sync::Arc;
 pub struct Surface {
     pub raw: vk::SurfaceKHR,
     pub loader: ash::khr::surface::Instance,
+    /// Bits per channel the swapchain's format must show (the monitor's).
+    pub bits: u32,
     _instance: Arc<Instance>,
 }
 
@@ -37,8 +39,20 @@ impl Surface {
         Ok(Surface {
             raw,
             loader: ash::khr::surface::Instance::new(&instance.entry, &instance.raw),
+            bits: 8,
             _instance: instance.clone(),
         })
+    }
+}
+
+impl Surface {
+    /// The formats this surface offers on `device`.
+    pub fn formats(&self, device: &super::Device) -> Result<Vec<vk::SurfaceFormatKHR>> {
+        unsafe {
+            self.loader
+                .get_physical_device_surface_formats(device.physical.raw, self.raw)
+        }
+        .context("vkGetPhysicalDeviceSurfaceFormatsKHR")
     }
 }
 

@@ -69,17 +69,9 @@ impl Swapchain {
                 .get_physical_device_surface_present_modes(pd, surface.raw)
         }
         .context("vkGetPhysicalDeviceSurfacePresentModesKHR")?;
-        // UNORM, never SRGB: the present pass already wrote display codes.
-        let format = formats
-            .iter()
-            .find(|f| {
-                matches!(
-                    f.format,
-                    vk::Format::B8G8R8A8_UNORM | vk::Format::R8G8B8A8_UNORM
-                )
-            })
-            .copied()
-            .context("the surface offers no 8-bit UNORM format")?;
+        // UNORM, never SRGB, as deep as the monitor (`dioptra run` has
+        // refused shallower surfaces unless told --allow-lower-depth).
+        let format = super::surface_format::choose(&formats, surface.bits, true)?.format;
         if !modes.contains(&vk::PresentModeKHR::FIFO) {
             bail!("the surface offers no FIFO present mode");
         }

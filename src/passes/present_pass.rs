@@ -61,7 +61,12 @@ impl PresentPass {
         // Fragment form by default: on lavapipe it is about a third faster than
         // the compute form for the same pixels (BENCHMARKS.md);
         // DIOPTRA_PRESENT=compute selects the compute form.
-        let fragment = std::env::var("DIOPTRA_PRESENT").as_deref() != Ok("compute");
+        // Deeper than 8 bits, always the compute form: lavapipe's colour
+        // attachment writes to R16G16B16A16_UNORM keep about 12 bits (16-bit
+        // monitors came out up to 22 codes off the CPU reference; imageStore
+        // is exact; tests/conformance.rs deep_monitors_*).
+        let fragment = std::env::var("DIOPTRA_PRESENT").as_deref() != Ok("compute")
+            && cal.monitor.bits_per_channel <= 8;
         let cs = vk::ShaderStageFlags::COMPUTE | vk::ShaderStageFlags::FRAGMENT;
         let lut = transfer_lut(cal);
         let lut_buf = Buffer::with_data(
