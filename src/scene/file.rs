@@ -199,6 +199,7 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
     let mut s = Scene::new(file.name.as_deref().unwrap_or(origin));
     // Maps that failed to load: warned about once per file, not per object.
     let mut failed_maps: Vec<std::path::PathBuf> = Vec::new();
+    let mut models: Vec<(std::path::PathBuf, obj::Model)> = Vec::new();
     let mut declared = Effects::default();
     for (i, e) in file.effects.iter().enumerate() {
         if !declared.set(e) {
@@ -372,7 +373,16 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
             }
             (Some(model), None) => {
                 let path = base.join(model);
-                let mut m = obj::load_model(&path).map_err(|e| err(origin, &key("model"), e))?;
+                // Loaded (and warned about) once per file, however many objects use it.
+                let mut m = match models.iter().find(|(p, _)| *p == path) {
+                    Some((_, m)) => m.clone(),
+                    None => {
+                        let m =
+                            obj::load_model(&path).map_err(|e| err(origin, &key("model"), e))?;
+                        models.push((path.clone(), m.clone()));
+                        m
+                    }
+                };
                 // Overrides win over the MTL's values.
                 for p in &mut m.parts {
                     if colour_given {

@@ -23,6 +23,19 @@ impl Mesh {
         self.indices.len() / 3
     }
 
+    /// Whether some triangle has an area: its edges are not parallel (the
+    /// sine of their angle above 1e-6; below, it covers no pixel at any size
+    /// a display shows).
+    pub fn has_area(&self) -> bool {
+        self.indices.chunks_exact(3).any(|t| {
+            let [a, b, c] = [t[0], t[1], t[2]]
+                .map(|i| Vec3::from(self.vertices[i as usize].position).as_dvec3());
+            let (u, v) = (b - a, c - a);
+            let scale = u.length() * v.length();
+            scale > 0.0 && u.cross(v).length() > 1e-6 * scale
+        })
+    }
+
     fn push_quad(&mut self, corners: [Vec3; 4], normal: Vec3) {
         self.push_quad_uv(corners, normal, Vec2::ONE);
     }

@@ -5,8 +5,10 @@ pub mod builtin;
 pub mod effects;
 pub mod file;
 pub mod mesh;
+pub mod mtl_check;
 pub mod obj;
 pub mod obj_error;
+pub mod obj_indices;
 pub mod spec;
 pub mod texture;
 

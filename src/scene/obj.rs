@@ -66,22 +66,53 @@ pub fn load_model(path: &Path) -> Result<Model> {
         single_index: true,
         ..Default::default()
     };
-    let (models, materials) = tobj::load_obj(path, &opts).map_err(|error| ObjError::Parse {
+    let parse = |error| ObjError::Parse {
         file: path.to_path_buf(),
         error,
-    })?;
+    };
+    let bytes = std::fs::read(path).map_err(|_| parse(tobj::LoadError::OpenFileFailed))?;
     let mut warnings = Vec::new();
+    // Texture and normal indices past the file's lists, with their line:
+    // tobj refuses them without one where the file has such a list, and
+    // drops them silently where it has none.
+    if let Ok(text) = std::str::from_utf8(&bytes) {
+        for problem in super::obj_indices::past_the_lists(text) {
+            if problem.count > 0 || problem.index < 0 || problem.index == 0 {
+                return Err(ObjError::FaceIndex {
+                    file: path.to_path_buf(),
+                    problem,
+                }
+                .into());
+            }
+            warnings.push(format!("{shown}: {problem}; ignored"));
+        }
+    }
+    let dir = path.parent().unwrap_or(Path::new("."));
+    // The MTL is read here, not by tobj::load_obj, to refuse what tobj
+    // would panic on (src/scene/mtl_check.rs).
+    let mtl_problem = std::cell::RefCell::new(None);
+    let load_mtl = |p: &Path| -> tobj::MTLLoadResult {
+        let full = dir.join(p);
+        let text = std::fs::read_to_string(&full).map_err(|_| tobj::LoadError::OpenFileFailed)?;
+        if let Err(why) = super::mtl_check::check(&text) {
+            *mtl_problem.borrow_mut() = Some(format!("{}: {why}", full.display()));
+            return Err(tobj::LoadError::MaterialParseError);
+        }
+        tobj::load_mtl_buf(&mut text.as_bytes())
+    };
+    let (models, materials) =
+        tobj::load_obj_buf(&mut bytes.as_slice(), &opts, load_mtl).map_err(parse)?;
     let materials = match materials {
         Ok(m) => m,
         Err(e) => {
+            let why = mtl_problem.take().unwrap_or_else(|| e.to_string());
             warnings.push(format!(
-                "{shown}: cannot load its material library ({e}); using a default material"
+                "{shown}: cannot load its material library ({why}); using a default material"
             ));
             Vec::new()
         }
     };
     // Each material's map, loaded once, the first time a part uses it.
-    let dir = path.parent().unwrap_or(Path::new("."));
     let mut textures = Vec::new();
     let mut material_maps: Vec<Option<Option<usize>>> = vec![None; materials.len()];
     let mut parts = Vec::new();
@@ -138,6 +169,11 @@ pub fn load_model(path: &Path) -> Result<Model> {
             file: path.to_path_buf(),
         }
         .into());
+    }
+    if parts.iter().all(|p| !p.mesh.has_area()) {
+        warnings.push(format!(
+            "{shown}: every triangle has zero area: the model draws nothing"
+        ));
     }
     for w in &warnings {
         eprintln!("warning: {w}");

@@ -28,6 +28,13 @@ pub enum ObjError {
         index: u32,
         count: usize,
     },
+    /// A face's texture-coordinate or normal index points past a list the
+    /// file has (src/scene/obj_indices.rs; where it has none, a warning).
+    #[error("{}: {problem}", file.display())]
+    FaceIndex {
+        file: PathBuf,
+        problem: super::obj_indices::PastTheList,
+    },
     /// Only points, lines or nothing at all.
     #[error("{}: no triangles to draw (only points or lines, or empty)", file.display())]
     NoTriangles { file: PathBuf },
