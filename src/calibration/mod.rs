@@ -180,6 +180,32 @@ impl Calibration {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// The display as an output of `bits` per channel, shallower than the
+    /// monitor, shows it: output code k reaches the monitor as code
+    /// round(k · M / K) (M, K the two top codes), so plane i's transfer
+    /// function at that depth is k -> L_i(round(k · M / K)). Encoding and
+    /// dithering through it target the output's codes, so the dither works
+    /// at the depth that is shown, not at one the output would cut.
+    pub fn at_output_depth(&self, bits: u32) -> Calibration {
+        let mut c = self.clone();
+        let (m, k) = (
+            ((1u64 << self.monitor.bits_per_channel) - 1) as f64,
+            ((1u64 << bits) - 1) as f64,
+        );
+        for p in &mut c.planes {
+            let rows: Vec<(f64, f64)> = (0..=k as u32)
+                .map(|code| {
+                    let monitor = (code as f64 * m / k).round() as u32;
+                    (code as f64, p.transfer.luminance(monitor))
+                })
+                .collect();
+            p.transfer = TransferFunction::from_table(&rows, bits)
+                .expect("a monotone table from code 0 to the top code");
+        }
+        c.monitor.bits_per_channel = bits;
+        c
+    }
+
     pub fn encoder(&self, plane: usize) -> PlaneEncoder {
         let p = &self.planes[plane];
         let q = if self.dither {
@@ -655,4 +681,41 @@ fn read_table(path: &Path) -> Result<Vec<(f64, f64)>, String> {
         }
     }
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn at_output_depth_maps_output_codes_onto_monitor_codes() {
+        let text = PROTOTYPE_2004.replacen("bits_per_channel = 8", "bits_per_channel = 10", 1);
+        let cal = Calibration::from_toml(&text, "ten", None).unwrap();
+        let eight = cal.at_output_depth(8);
+        assert_eq!(eight.monitor.bits_per_channel, 8);
+        for (p, q) in cal.planes.iter().zip(&eight.planes) {
+            assert_eq!(q.transfer.max_code(), 255);
+            for k in 0..=255u32 {
+                // Output code k is monitor code round(k * 1023 / 255).
+                let m = (k as f64 * 1023.0 / 255.0).round() as u32;
+                let want = (m as f64 / 1023.0).powf(2.2);
+                assert!((q.transfer.luminance(k) - want).abs() < 1e-12, "{k}");
+                assert_eq!(q.transfer.luminance(k), p.transfer.luminance(m));
+            }
+        }
+        // The encoder now gives 8-bit codes: the mean of a dither tile of a
+        // mid-grey is within 1/128 of an 8-bit step (src/optics/intensity.rs).
+        let enc = eight.encoder(0);
+        let target = 0.3;
+        let mean: f64 = (0..8)
+            .flat_map(|y| (0..8).map(move |x| (x, y)))
+            .map(|(x, y)| enc.decode(enc.encode(target, 1.0, x, y)))
+            .sum::<f64>()
+            / 64.0;
+        assert_eq!(enc.encode(1.0 / enc.gain_ratio, 1.0, 0, 0), 255);
+        assert!(
+            (mean - target).abs() <= enc.error_bound(target, 1.0),
+            "{mean}"
+        );
+    }
 }

@@ -193,14 +193,17 @@ pub fn run(a: &RunArgs) -> Result<()> {
             bits,
             a.allow_lower_depth,
         )?;
-        if shown.bits < bits {
+        // A shallower surface (allowed): encode and dither to its depth.
+        let cal = if shown.bits < bits {
             eprintln!(
-                "warning: the surface shows {} bits per channel, the monitor {bits}: codes lose their low {} bits",
-                shown.bits,
-                bits - shown.bits
+                "warning: the surface shows {} bits per channel, the monitor {bits}: encoded and dithered to {} bits",
+                shown.bits, shown.bits
             );
-        }
-        surface.bits = bits;
+            cal.at_output_depth(shown.bits)
+        } else {
+            cal.clone()
+        };
+        surface.bits = cal.monitor.bits_per_channel;
         let options = RenderOptions {
             filter: Some(FilterKind::Tent),
             placement: Placement::Fused,
