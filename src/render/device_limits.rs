@@ -189,6 +189,25 @@ pub fn check_calibration(
     Ok(())
 }
 
+/// The scene's texture maps within the device's largest image (the loader
+/// refuses maps over src/scene/texture.rs MAX_SIZE, a common figure; a
+/// device may allow less).
+pub fn check_scene(scene: &crate::scene::Scene, limits: &DeviceLimits) -> anyhow::Result<()> {
+    for t in &scene.textures {
+        let max = limits.max_image_dimension_2d;
+        if t.width > max || t.height > max {
+            anyhow::bail!(
+                "{}: {} x {} texels, more than this device's maxImageDimension2D ({max}, {})",
+                t.source.display(),
+                t.width,
+                t.height,
+                limits.device_name
+            );
+        }
+    }
+    Ok(())
+}
+
 /// Bytes of the layered radiance and depth images, and of the monitor image.
 pub fn image_bytes(cal: &Calibration, options: &RenderOptions) -> (u64, u64) {
     let extent = cal.tiles.iter().fold([1u64, 1], |e, t| {
@@ -303,6 +322,25 @@ mod tests {
             assert!(e.problem.contains(figure), "{e}");
             assert!(e.problem.contains("llvmpipe"), "{e}");
         }
+    }
+
+    #[test]
+    fn a_map_larger_than_the_device_allows_is_refused() {
+        let mut scene = crate::scene::Scene::new("s");
+        scene.textures.push(crate::scene::Texture {
+            source: "big.png".into(),
+            width: 4096,
+            height: 2,
+            rgba: vec![0; 4096 * 2 * 4],
+        });
+        check_scene(&scene, &lavapipe()).unwrap();
+        let small = DeviceLimits {
+            max_image_dimension_2d: 2048,
+            ..lavapipe()
+        };
+        let e = check_scene(&scene, &small).unwrap_err().to_string();
+        assert!(e.starts_with("big.png: 4096 x 2 texels"), "{e}");
+        assert!(e.contains("maxImageDimension2D (2048, llvmpipe)"), "{e}");
     }
 
     #[test]

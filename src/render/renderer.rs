@@ -102,11 +102,9 @@ impl Renderer {
         options: RenderOptions,
     ) -> Result<Self> {
         // Before any image is made.
-        crate::render::device_limits::check(
-            cal,
-            &crate::render::device_limits::DeviceLimits::of(device.info()),
-            &options,
-        )?;
+        let limits = crate::render::device_limits::DeviceLimits::of(device.info());
+        crate::render::device_limits::check(cal, &limits, &options)?;
+        crate::render::device_limits::check_scene(scene, &limits)?;
         let device_max = device.info().max_multiview_view_count as usize;
         let max_views = options
             .views_per_pass
