@@ -430,8 +430,9 @@ fn fuzz(
             _ => break,
         }
     }
+    // On a line of its own (the harness's "test ... " has no newline yet).
     println!(
-        "fuzz {target}: {} executions in {:.1} s, {} accepted ({} regression inputs first), no failure",
+        "\nfuzz {target}: {} executions in {:.1} s, {} accepted ({} regression inputs first), seed {base_seed}, no failure",
         execs.get(),
         start.elapsed().as_secs_f64(),
         ACCEPTED.with(|a| a.get()),
