@@ -5,6 +5,7 @@ pub mod calibration;
 pub mod cli;
 pub mod display;
 pub mod gpu;
+pub mod input_file;
 pub mod optics;
 pub mod passes;
 pub mod render;

@@ -449,14 +449,24 @@ fn accepted() {
     ACCEPTED.with(|a| a.set(a.get() + 1));
 }
 
-/// A fresh folder for one execution's files.
-fn scratch(target: &str) -> PathBuf {
-    use std::sync::atomic::{AtomicU64, Ordering};
-    static N: AtomicU64 = AtomicU64::new(0);
-    let n = N.fetch_add(1, Ordering::Relaxed) % 4;
-    let d = std::env::temp_dir().join(format!("dioptra-fuzz-{}-{target}-{n}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&d);
-    std::fs::create_dir_all(&d).unwrap();
+/// The folder one target's executions write their files into: made once
+/// (with the assets' models and maps next to them, when asked), then each
+/// execution overwrites the files it names.
+fn scratch(target: &str, assets: bool) -> PathBuf {
+    thread_local! {
+        static MADE: std::cell::RefCell<Vec<String>> = const { std::cell::RefCell::new(Vec::new()) };
+    }
+    let d = std::env::temp_dir().join(format!("dioptra-fuzz-{}-{target}", std::process::id()));
+    MADE.with(|m| {
+        if !m.borrow().iter().any(|t| t == target) {
+            let _ = std::fs::remove_dir_all(&d);
+            std::fs::create_dir_all(&d).unwrap();
+            if assets {
+                copy_assets(&d);
+            }
+            m.borrow_mut().push(target.to_string());
+        }
+    });
     d
 }
 
@@ -609,7 +619,7 @@ fn fuzz_calibration_toml() {
     );
     let seeds = read_seeds(&paths);
     fuzz("calibration", &seeds, TOML_TOKENS, false, |input| {
-        let dir = scratch("calibration");
+        let dir = scratch("calibration", false);
         // A table it may name (the seeds use gamma; the tokens name t.csv).
         std::fs::write(
             dir.join("t.csv"),
@@ -657,7 +667,7 @@ fn fuzz_calibration_csv_table() {
         &["csv"],
     )));
     fuzz("csv", &seeds, CSV_TOKENS, true, |input| {
-        let dir = scratch("csv");
+        let dir = scratch("csv", false);
         std::fs::write(dir.join("near.csv"), input).unwrap();
         let path = dir.join("cal.toml");
         std::fs::write(&path, &cal).unwrap();
@@ -744,8 +754,7 @@ fn copy_assets(dir: &Path) {
 fn fuzz_scene_toml() {
     let seeds = read_seeds(&files_under(&root().join("assets"), &["toml"]));
     fuzz("scene", &seeds, TOML_TOKENS, false, |input| {
-        let dir = scratch("scene");
-        copy_assets(&dir);
+        let dir = scratch("scene", true);
         let path = dir.join("scene.toml");
         std::fs::write(&path, input).unwrap();
         match dioptra::scene::file::load(&path) {
@@ -767,8 +776,7 @@ fn fuzz_obj_model() {
     );
     let mtl = b"newmtl m\nKd 0.8 0.6 0.4\nKs 0.2 0.2 0.2\nNs 20\nmap_Kd tiles.png\n";
     fuzz("obj", &seeds, OBJ_TOKENS, true, |input| {
-        let dir = scratch("obj");
-        copy_assets(&dir);
+        let dir = scratch("obj", true);
         std::fs::write(dir.join("m.mtl"), mtl).unwrap();
         let path = dir.join("model.obj");
         std::fs::write(&path, input).unwrap();
@@ -797,8 +805,7 @@ fn fuzz_mtl_library() {
     let mut seeds = read_seeds(&files_under(&root().join("tests/data"), &["mtl"]));
     seeds.push(b"newmtl m\nKd 0.8 0.6 0.4\nKs 0.2 0.2 0.2\nNs 20\nmap_Kd tiles.png\n".to_vec());
     fuzz("mtl", &seeds, MTL_TOKENS, true, |input| {
-        let dir = scratch("mtl");
-        copy_assets(&dir);
+        let dir = scratch("mtl", true);
         std::fs::write(dir.join("m.mtl"), input).unwrap();
         let path = dir.join("model.obj");
         std::fs::write(&path, obj_text).unwrap();
@@ -900,7 +907,7 @@ fn texture_seeds() -> Vec<Vec<u8>> {
 #[test]
 fn fuzz_texture() {
     fuzz("texture", &texture_seeds(), &[], false, |input| {
-        let dir = scratch("texture");
+        let dir = scratch("texture", false);
         let mut bytes = input.to_vec();
         if bytes.starts_with(b"\x89PNG") {
             fix_png_crcs(&mut bytes);

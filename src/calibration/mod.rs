@@ -113,7 +113,7 @@ impl Calibration {
 
     pub fn load(path: &Path) -> Result<Self, CalibrationError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path)
+        let text = crate::input_file::read_text(path, crate::input_file::MAX_TEXT_BYTES)
             .map_err(|e| CalibrationError::new(&origin, "", format!("cannot read: {e}")))?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Calibration::from_toml(&text, &origin, Some(&base))
@@ -647,7 +647,7 @@ impl Builder<'_> {
 
 /// Photometer readings: CSV rows `code,luminance`; a header row is allowed.
 fn read_table(path: &Path) -> Result<Vec<(f64, f64)>, String> {
-    let text = std::fs::read_to_string(path)
+    let text = crate::input_file::read_text(path, crate::input_file::MAX_TEXT_BYTES)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)

@@ -105,8 +105,8 @@ pub struct SpinFile {
 /// Reads and builds a scene file.
 pub fn load(path: &Path) -> Result<Scene> {
     let shown = path.display().to_string();
-    let text =
-        std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("{shown}: cannot read: {e}"))?;
+    let text = crate::input_file::read_text(path, crate::input_file::MAX_TEXT_BYTES)
+        .map_err(|e| anyhow::anyhow!("{shown}: cannot read: {e}"))?;
     let base = path.parent().unwrap_or(Path::new("."));
     from_toml(&text, &shown, base)
 }

@@ -70,7 +70,8 @@ pub fn load_model(path: &Path) -> Result<Model> {
         file: path.to_path_buf(),
         error,
     };
-    let bytes = std::fs::read(path).map_err(|_| parse(tobj::LoadError::OpenFileFailed))?;
+    let bytes = crate::input_file::read(path, crate::input_file::MAX_MODEL_BYTES)
+        .map_err(|_| parse(tobj::LoadError::OpenFileFailed))?;
     let mut warnings = Vec::new();
     // Texture and normal indices past the file's lists, with their line:
     // tobj refuses them without one where the file has such a list, and
@@ -93,7 +94,12 @@ pub fn load_model(path: &Path) -> Result<Model> {
     let mtl_problem = std::cell::RefCell::new(None);
     let load_mtl = |p: &Path| -> tobj::MTLLoadResult {
         let full = dir.join(p);
-        let text = std::fs::read_to_string(&full).map_err(|_| tobj::LoadError::OpenFileFailed)?;
+        let text = crate::input_file::read_text(&full, crate::input_file::MAX_TEXT_BYTES).map_err(
+            |e| {
+                *mtl_problem.borrow_mut() = Some(format!("{}: {e}", full.display()));
+                tobj::LoadError::OpenFileFailed
+            },
+        )?;
         if let Err(why) = super::mtl_check::check(&text) {
             *mtl_problem.borrow_mut() = Some(format!("{}: {why}", full.display()));
             return Err(tobj::LoadError::MaterialParseError);

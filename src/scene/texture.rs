@@ -22,7 +22,8 @@ impl Texture {
     /// Decodes a PNG or JPEG file (any bit depth or colour type; 16-bit
     /// channels are rounded to 8 bits).
     pub fn load(path: &Path) -> Result<Texture> {
-        let bytes = std::fs::read(path).context("cannot read")?;
+        let bytes = crate::input_file::read(path, crate::input_file::MAX_IMAGE_BYTES)
+            .context("cannot read")?;
         let image = image::load_from_memory(&bytes).context("cannot decode")?;
         let rgba = image.to_rgba8();
         let (width, height) = rgba.dimensions();
