@@ -7,6 +7,7 @@ pub mod decompose;
 pub mod display;
 pub mod frame_plan;
 pub mod gpu;
+pub mod input_file;
 pub mod optics;
 pub mod passes;
 pub mod plot_font;

@@ -28,6 +28,15 @@ pub const EYE_NAMES: [&str; 2] = ["left", "right"];
 /// Default near clip (m): nearer than anything a 2-D-eye display can focus.
 pub const DEFAULT_NEAR_CLIP_M: f64 = 0.05;
 
+/// The most planes the depth filter takes (its constant arrays in
+/// shaders/depth_filter.glsl and src/passes/filter_params.rs are this long).
+pub const MAX_PLANES: usize = 32;
+
+/// The widest or tallest monitor: blits and viewports take signed 32-bit
+/// offsets. (The device's own, usually far smaller, limit is checked against
+/// the calibration in src/render/device_limits.rs.)
+pub const MAX_MONITOR_PX: u32 = i32::MAX as u32;
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Monitor {
     pub width_px: u32,
@@ -79,6 +88,8 @@ pub struct Calibration {
     pub planes: Vec<Plane>,
     /// Indexed eye * planes + plane.
     pub tiles: Vec<Tile>,
+    /// The `[[tiles]]` entry each of `tiles` came from, for messages.
+    pub tile_file_index: Vec<usize>,
     pub dither: bool,
     /// Problems that do not stop the display working.
     pub warnings: Vec<String>,
@@ -102,7 +113,7 @@ impl Calibration {
 
     pub fn load(path: &Path) -> Result<Self, CalibrationError> {
         let origin = path.display().to_string();
-        let text = std::fs::read_to_string(path)
+        let text = crate::input_file::read_text(path, crate::input_file::MAX_TEXT_BYTES)
             .map_err(|e| CalibrationError::new(&origin, "", format!("cannot read: {e}")))?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Calibration::from_toml(&text, &origin, Some(&base))
@@ -116,8 +127,10 @@ impl Calibration {
     ) -> Result<Self, CalibrationError> {
         let value: toml::Value = toml::from_str(text).map_err(|e| parse_error(origin, text, &e))?;
         check_finite(origin, "", &value)?;
+        // Through serde_path_to_error, so a type error names its key.
         let file: CalibrationFile =
-            toml::from_str(text).map_err(|e| parse_error(origin, text, &e))?;
+            serde_path_to_error::deserialize(toml::de::Deserializer::new(text))
+                .map_err(|e| typed_error(origin, text, &e))?;
         Builder { origin, base_dir }.build(file)
     }
 
@@ -167,6 +180,32 @@ impl Calibration {
             .fold(f64::INFINITY, f64::min)
     }
 
+    /// The display as an output of `bits` per channel, shallower than the
+    /// monitor, shows it: output code k reaches the monitor as code
+    /// round(k · M / K) (M, K the two top codes), so plane i's transfer
+    /// function at that depth is k -> L_i(round(k · M / K)). Encoding and
+    /// dithering through it target the output's codes, so the dither works
+    /// at the depth that is shown, not at one the output would cut.
+    pub fn at_output_depth(&self, bits: u32) -> Calibration {
+        let mut c = self.clone();
+        let (m, k) = (
+            ((1u64 << self.monitor.bits_per_channel) - 1) as f64,
+            ((1u64 << bits) - 1) as f64,
+        );
+        for p in &mut c.planes {
+            let rows: Vec<(f64, f64)> = (0..=k as u32)
+                .map(|code| {
+                    let monitor = (code as f64 * m / k).round() as u32;
+                    (code as f64, p.transfer.luminance(monitor))
+                })
+                .collect();
+            p.transfer = TransferFunction::from_table(&rows, bits)
+                .expect("a monotone table from code 0 to the top code");
+        }
+        c.monitor.bits_per_channel = bits;
+        c
+    }
+
     pub fn encoder(&self, plane: usize) -> PlaneEncoder {
         let p = &self.planes[plane];
         let q = if self.dither {
@@ -186,6 +225,27 @@ fn parse_error(origin: &str, text: &str, e: &toml::de::Error) -> CalibrationErro
         format!("line {line}, column {column}")
     });
     CalibrationError::new(origin, place.unwrap_or_default(), e.message())
+}
+
+/// A value of the wrong type, a missing or unknown key: the key's dotted
+/// path (`planes[0].distance_m`; the enclosing table for missing and unknown
+/// keys), then where it is and serde's message.
+fn typed_error(
+    origin: &str,
+    text: &str,
+    e: &serde_path_to_error::Error<toml::de::Error>,
+) -> CalibrationError {
+    let path = e.path().to_string();
+    let place = parse_error(origin, text, e.inner());
+    if path == "." || path.is_empty() {
+        return place;
+    }
+    let problem = if place.key.is_empty() {
+        place.problem
+    } else {
+        format!("{}: {}", place.key, place.problem)
+    };
+    CalibrationError::new(origin, path, problem)
 }
 
 /// NaN and infinity are legal TOML; they are never a legal calibration value.
@@ -235,6 +295,17 @@ impl Builder<'_> {
         if m.width_px == 0 || m.height_px == 0 {
             return Err(self.err("monitor", "resolution must be at least 1x1 pixels"));
         }
+        for (k, v) in [
+            ("monitor.width_px", m.width_px),
+            ("monitor.height_px", m.height_px),
+        ] {
+            if v > MAX_MONITOR_PX {
+                return Err(self.err(
+                    k,
+                    format!("{v} is more than {MAX_MONITOR_PX} (image offsets are signed 32-bit)"),
+                ));
+            }
+        }
         self.positive("monitor.pixel_pitch_mm", m.pixel_pitch_mm)?;
         self.positive("monitor.refresh_hz", m.refresh_hz)?;
         if !(1..=16).contains(&m.bits_per_channel) {
@@ -272,6 +343,15 @@ impl Builder<'_> {
         if f.planes.is_empty() {
             return Err(self.err("planes", "at least one plane is needed"));
         }
+        if f.planes.len() > MAX_PLANES {
+            return Err(self.err(
+                "planes",
+                format!(
+                    "{} planes: the depth filter supports at most {MAX_PLANES}",
+                    f.planes.len()
+                ),
+            ));
+        }
         let mut planes: Vec<Plane> = Vec::with_capacity(f.planes.len());
         for (i, p) in f.planes.iter().enumerate() {
             let plane = self.plane(i, p, m.bits_per_channel)?;
@@ -304,7 +384,7 @@ impl Builder<'_> {
             planes.push(plane);
         }
 
-        let tiles = self.tiles(&f.tiles, &planes, &monitor)?;
+        let (tiles, tile_file_index) = self.tiles(&f.tiles, &planes, &monitor)?.into_iter().unzip();
         let mut cal = Calibration {
             origin: self.origin.to_string(),
             name: f.name.unwrap_or_else(|| "unnamed".into()),
@@ -313,6 +393,7 @@ impl Builder<'_> {
             eyes,
             planes,
             tiles,
+            tile_file_index,
             dither: f.intensity.dither.unwrap_or(true),
             warnings: Vec::new(),
         };
@@ -451,7 +532,7 @@ impl Builder<'_> {
         files: &[TileFile],
         planes: &[Plane],
         monitor: &Monitor,
-    ) -> Result<Vec<Tile>, CalibrationError> {
+    ) -> Result<Vec<(Tile, usize)>, CalibrationError> {
         let n = planes.len();
         let mut slots: Vec<Option<(usize, Tile)>> = vec![None; 2 * n];
         for (i, t) in files.iter().enumerate() {
@@ -549,7 +630,7 @@ impl Builder<'_> {
             .into_iter()
             .enumerate()
             .map(|(k, s)| {
-                s.map(|(_, t)| t).ok_or_else(|| {
+                s.map(|(i, t)| (t, i)).ok_or_else(|| {
                     self.err(
                         "tiles",
                         format!(
@@ -566,7 +647,7 @@ impl Builder<'_> {
 
 /// Photometer readings: CSV rows `code,luminance`; a header row is allowed.
 fn read_table(path: &Path) -> Result<Vec<(f64, f64)>, String> {
-    let text = std::fs::read_to_string(path)
+    let text = crate::input_file::read_text(path, crate::input_file::MAX_TEXT_BYTES)
         .map_err(|e| format!("cannot read {}: {e}", path.display()))?;
     let mut reader = csv::ReaderBuilder::new()
         .has_headers(false)
@@ -600,4 +681,41 @@ fn read_table(path: &Path) -> Result<Vec<(f64, f64)>, String> {
         }
     }
     Ok(rows)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn at_output_depth_maps_output_codes_onto_monitor_codes() {
+        let text = PROTOTYPE_2004.replacen("bits_per_channel = 8", "bits_per_channel = 10", 1);
+        let cal = Calibration::from_toml(&text, "ten", None).unwrap();
+        let eight = cal.at_output_depth(8);
+        assert_eq!(eight.monitor.bits_per_channel, 8);
+        for (p, q) in cal.planes.iter().zip(&eight.planes) {
+            assert_eq!(q.transfer.max_code(), 255);
+            for k in 0..=255u32 {
+                // Output code k is monitor code round(k * 1023 / 255).
+                let m = (k as f64 * 1023.0 / 255.0).round() as u32;
+                let want = (m as f64 / 1023.0).powf(2.2);
+                assert!((q.transfer.luminance(k) - want).abs() < 1e-12, "{k}");
+                assert_eq!(q.transfer.luminance(k), p.transfer.luminance(m));
+            }
+        }
+        // The encoder now gives 8-bit codes: the mean of a dither tile of a
+        // mid-grey is within 1/128 of an 8-bit step (src/optics/intensity.rs).
+        let enc = eight.encoder(0);
+        let target = 0.3;
+        let mean: f64 = (0..8)
+            .flat_map(|y| (0..8).map(move |x| (x, y)))
+            .map(|(x, y)| enc.decode(enc.encode(target, 1.0, x, y)))
+            .sum::<f64>()
+            / 64.0;
+        assert_eq!(enc.encode(1.0 / enc.gain_ratio, 1.0, 0, 0), 255);
+        assert!(
+            (mean - target).abs() <= enc.error_bound(target, 1.0),
+            "{mean}"
+        );
+    }
 }

@@ -171,6 +171,14 @@ fn render_optimal(a: &RenderArgs, options: RenderOptions) -> anyhow::Result<()> 
 }
 
 pub fn run(a: &RenderArgs) -> anyhow::Result<()> {
+    use anyhow::Context;
+    if a.frames == 0 {
+        anyhow::bail!("--frames 0: must be at least 1");
+    }
+    if a.views_per_pass == Some(0) {
+        anyhow::bail!("--views-per-pass 0: must be at least 1");
+    }
+    crate::render::output::check_writable(&a.out).context("--out")?;
     let options = RenderOptions {
         filter: a.filter.kind,
         placement: a.placement,
@@ -183,7 +191,6 @@ pub fn run(a: &RenderArgs) -> anyhow::Result<()> {
     if a.filter.optimal {
         return render_optimal(a, options);
     }
-    crate::render::output::check_writable(&a.out)?;
     let cal = super::load_calibration(a.calibration.as_ref())?;
     let scene = crate::scene::load_scene(&a.scene)?;
     let r = crate::render::headless::render_to_dir(

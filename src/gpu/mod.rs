@@ -17,6 +17,7 @@ pub mod recorder;
 pub mod sampler;
 pub mod shader;
 pub mod surface;
+pub mod surface_format;
 pub mod swapchain;
 
 pub use barrier::Access;

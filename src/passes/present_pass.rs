@@ -70,6 +70,15 @@ impl PresentPass {
         display: &Arc<Image>,
         form: PresentForm,
     ) -> Result<Self> {
+        // Deeper than 8 bits, always the compute form: lavapipe's colour
+        // attachment writes to R16G16B16A16_UNORM keep about 12 bits (16-bit
+        // monitors came out up to 22 codes off the CPU reference; imageStore
+        // is exact; tests/conformance.rs deep_monitors_*).
+        let form = if cal.monitor.bits_per_channel > 8 {
+            PresentForm::Compute
+        } else {
+            form
+        };
         let fragment = form == PresentForm::Fragment;
         let cs = vk::ShaderStageFlags::COMPUTE | vk::ShaderStageFlags::FRAGMENT;
         let lut = transfer_lut(cal);

@@ -1,8 +1,10 @@
 //! Rendering: the frame's passes in order through the recorder, and headless output.
 
+pub mod device_limits;
 pub mod headless;
 /// The view layout lives in the Vulkan-free frame plan; kept here for callers.
 pub use crate::frame_plan::view_layout as layout;
+pub mod lit_check;
 pub mod output;
 pub mod present_reference;
 pub mod renderer;

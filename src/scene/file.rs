@@ -105,8 +105,8 @@ pub struct SpinFile {
 /// Reads and builds a scene file.
 pub fn load(path: &Path) -> Result<Scene> {
     let shown = path.display().to_string();
-    let text =
-        std::fs::read_to_string(path).map_err(|e| anyhow::anyhow!("{shown}: cannot read: {e}"))?;
+    let text = crate::input_file::read_text(path, crate::input_file::MAX_TEXT_BYTES)
+        .map_err(|e| anyhow::anyhow!("{shown}: cannot read: {e}"))?;
     let base = path.parent().unwrap_or(Path::new("."));
     from_toml(&text, &shown, base)
 }
@@ -197,6 +197,9 @@ fn non_negative3(origin: &str, key: &str, v: [f32; 3]) -> Result<Vec3> {
 
 fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
     let mut s = Scene::new(file.name.as_deref().unwrap_or(origin));
+    // Maps that failed to load: warned about once per file, not per object.
+    let mut failed_maps: Vec<std::path::PathBuf> = Vec::new();
+    let mut models: Vec<(std::path::PathBuf, obj::Model)> = Vec::new();
     let mut declared = Effects::default();
     for (i, e) in file.effects.iter().enumerate() {
         if !declared.set(e) {
@@ -325,14 +328,20 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
             if let Some(t) = &m.texture {
                 // Under a map the colour defaults to white: the map alone is
                 // the reflectance. A map that cannot be loaded is a warning.
-                match texture::load_once(&mut s.textures, &base.join(t)) {
-                    Ok(i) => {
-                        material.texture = Some(i);
-                        if !colour_given {
-                            material.colour = Vec3::ONE;
+                let path = base.join(t);
+                if !failed_maps.contains(&path) {
+                    match texture::load_once(&mut s.textures, &path) {
+                        Ok(i) => {
+                            material.texture = Some(i);
+                            if !colour_given {
+                                material.colour = Vec3::ONE;
+                            }
+                        }
+                        Err(w) => {
+                            eprintln!("warning: {origin}: {}: {w}", key("material.texture"));
+                            failed_maps.push(path);
                         }
                     }
-                    Err(w) => eprintln!("warning: {origin}: {}: {w}", key("material.texture")),
                 }
             }
         }
@@ -364,7 +373,16 @@ fn build(file: &SceneFile, origin: &str, base: &Path) -> Result<Scene> {
             }
             (Some(model), None) => {
                 let path = base.join(model);
-                let mut m = obj::load_model(&path).map_err(|e| err(origin, &key("model"), e))?;
+                // Loaded (and warned about) once per file, however many objects use it.
+                let mut m = match models.iter().find(|(p, _)| *p == path) {
+                    Some((_, m)) => m.clone(),
+                    None => {
+                        let m =
+                            obj::load_model(&path).map_err(|e| err(origin, &key("model"), e))?;
+                        models.push((path.clone(), m.clone()));
+                        m
+                    }
+                };
                 // Overrides win over the MTL's values.
                 for p in &mut m.parts {
                     if colour_given {

@@ -6,8 +6,10 @@ pub mod effects;
 pub mod file;
 pub mod load;
 pub mod mesh;
+pub mod mtl_check;
 pub mod obj;
 pub mod obj_error;
+pub mod obj_indices;
 pub mod spec;
 pub mod texture;
 
