@@ -80,7 +80,7 @@ impl std::str::FromStr for FilterArg {
 fn render_optimal(a: &RenderArgs, options: RenderOptions) -> anyhow::Result<()> {
     use crate::calibration::EYE_NAMES;
     use crate::decompose::problem::{check_options, decompose_dir, DecomposeOptions};
-    use crate::render::headless::{write_outputs, Rendered};
+    use crate::render::headless::write_outputs;
     let o = DecomposeOptions {
         iterations: a.iterations,
         ..DecomposeOptions::default()
@@ -91,20 +91,7 @@ fn render_optimal(a: &RenderArgs, options: RenderOptions) -> anyhow::Result<()> 
     let scene = crate::scene::load_scene(&a.scene)?;
     let ctx = crate::gpu::context::GpuContext::new(&ContextOptions::from_env(a.device.clone()))?;
     let mut r = crate::render::renderer::Renderer::new(&ctx.device, &cal, &scene, options)?;
-    let mut times = Vec::new();
-    for _ in 0..a.frames.max(1) {
-        times.push(r.frame()?);
-    }
-    let mut rendered = Rendered {
-        device_name: ctx.device.info().name.clone(),
-        api_version: crate::gpu::version_string(ctx.device.info().api_version),
-        layers: r.read_layers()?,
-        depth: r.read_depth()?,
-        display: r.read_display()?,
-        layer_sizes: r.layout.views.iter().map(|v| v.layer_size).collect(),
-        times,
-        validation_errors: 0,
-    };
+    let mut rendered = crate::render::headless::render_frames(&mut r, a.frames)?;
     let tmp = std::env::temp_dir().join(format!("dioptra-optimal-{}", std::process::id()));
     let _ = std::fs::remove_dir_all(&tmp);
     let result = (|| -> anyhow::Result<()> {

@@ -31,6 +31,26 @@ pub struct Rendered {
     pub validation_errors: u32,
 }
 
+/// Renders `frames` frames (at least one) with `r` and reads the last one
+/// back (validation errors are the caller's to count).
+pub fn render_frames(r: &mut Renderer, frames: usize) -> Result<Rendered> {
+    let mut times = Vec::new();
+    for _ in 0..frames.max(1) {
+        times.push(r.frame()?);
+    }
+    let info = r.device().info();
+    Ok(Rendered {
+        device_name: info.name.clone(),
+        api_version: crate::gpu::version_string(info.api_version),
+        layers: r.read_layers()?,
+        depth: r.read_depth()?,
+        display: r.read_display()?,
+        layer_sizes: r.layout.views.iter().map(|v| v.layer_size).collect(),
+        times,
+        validation_errors: 0,
+    })
+}
+
 /// Renders `frames` frames (at least one) and reads the last one back.
 pub fn render(
     cal: &Calibration,
@@ -42,20 +62,7 @@ pub fn render(
     let ctx = GpuContext::new(context)?;
     let rendered = {
         let mut r = Renderer::new(&ctx.device, cal, scene, options)?;
-        let mut times = Vec::new();
-        for _ in 0..frames.max(1) {
-            times.push(r.frame()?);
-        }
-        Rendered {
-            device_name: ctx.device.info().name.clone(),
-            api_version: crate::gpu::version_string(ctx.device.info().api_version),
-            layers: r.read_layers()?,
-            depth: r.read_depth()?,
-            display: r.read_display()?,
-            layer_sizes: r.layout.views.iter().map(|v| v.layer_size).collect(),
-            times,
-            validation_errors: 0,
-        }
+        render_frames(&mut r, frames)?
     };
     ctx.check_validation()?;
     crate::render::lit_check::check(cal, scene, &rendered.layers, &rendered.display)?;

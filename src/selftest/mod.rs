@@ -106,20 +106,7 @@ impl Gpu {
         let before = self.validation_errors();
         let rendered = {
             let mut r = Renderer::new(&self.ctx.device, cal, scene, options)?;
-            let mut times = Vec::new();
-            for _ in 0..frames.max(1) {
-                times.push(r.frame()?);
-            }
-            Rendered {
-                device_name: self.ctx.device.info().name.clone(),
-                api_version: crate::gpu::version_string(self.ctx.device.info().api_version),
-                layers: r.read_layers()?,
-                depth: r.read_depth()?,
-                display: r.read_display()?,
-                layer_sizes: r.layout.views.iter().map(|v| v.layer_size).collect(),
-                times,
-                validation_errors: 0,
-            }
+            crate::render::headless::render_frames(&mut r, frames)?
         };
         self.renders += 1;
         let errors = self.validation_errors() - before;
