@@ -246,8 +246,12 @@ pub fn run(a: &RunArgs) -> Result<()> {
         let mut records = Vec::new();
         let mut frame_loop = FrameLoop::default();
         frame_loop.unpaced = a.unpaced;
-        // A failure mid-run (the compositor gone, the device lost) ends the
-        // run with one line, after the statistics of the frames so far.
+        // A failure mid-run ends the run with one line, after the statistics
+        // of the frames so far: the compositor gone (a broken Wayland
+        // connection, tested under Weston), and VK_ERROR_DEVICE_LOST or
+        // VK_ERROR_SURFACE_LOST_KHR from any submit, acquire, present or
+        // fence wait of a frame, which all return errors that reach here
+        // (lavapipe cannot be made to lose its device or surface on demand).
         let outcome = (|| -> Result<()> {
             while a.frames.is_none_or(|n| (records.len() as u64) < n) {
                 event_loop.pump_app_events(Some(Duration::ZERO), &mut events);
