@@ -9,20 +9,7 @@ use dioptra::render::headless::{render, Rendered};
 use dioptra::render::present_reference;
 use dioptra::render::renderer::{LayerFormat, Placement, RenderOptions};
 use dioptra::scene::{builtin, Scene};
-use dioptra::selftest::{self, Gpu};
-
-fn opts(
-    filter: Option<FilterKind>,
-    placement: Placement,
-    layer_format: LayerFormat,
-) -> RenderOptions {
-    RenderOptions {
-        filter,
-        placement,
-        layer_format,
-        ..RenderOptions::default()
-    }
-}
+use dioptra::selftest::{self, options as opts, Gpu};
 
 fn run(cal: &Calibration, scene: &Scene, o: RenderOptions) -> Rendered {
     let r = render(cal, scene, o, 1, &ContextOptions::validating()).expect("render");
