@@ -405,10 +405,13 @@ fn a_compositor_that_dies_ends_the_run_with_one_line() {
         1,
         "not one line: {err:.2000}"
     );
-    assert!(err.contains("lost the compositor"), "{err}");
+    // Whichever notices first: the Wayland connection, or Vulkan's surface.
+    let named =
+        |m: &str| m.contains("lost the compositor") || m.contains("lost the window's surface");
+    assert!(named(&err), "{err}");
     let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
     assert_eq!(s["complete"], false);
-    assert!(s["error"].as_str().unwrap().contains("lost the compositor"));
+    assert!(named(s["error"].as_str().unwrap()), "{}", s["error"]);
     let frames = s["frames"].as_u64().unwrap();
     assert!(frames > 0 && frames < 100_000, "{frames} frames");
     assert_eq!(s["per_frame"].as_array().unwrap().len() as u64, frames);

@@ -110,12 +110,15 @@ impl PresentationFeedback {
                 Ok(_) => {}
                 Err(wayland_backend::client::WaylandError::Io(e))
                     if e.kind() == std::io::ErrorKind::WouldBlock => {}
-                Err(e) => return Err(e).context("reading wayland events"),
+                Err(e) => return Err(lost(e)),
             }
         }
         self.queue
             .dispatch_pending(&mut self.state)
-            .context("wayland dispatch")?;
+            .map_err(|e| match e {
+                wayland_client::DispatchError::Backend(w) => lost(w),
+                other => anyhow::anyhow!("wayland dispatch: {other}"),
+            })?;
         Ok(std::mem::take(&mut self.state.frames))
     }
 }

@@ -141,6 +141,7 @@ impl Swapchain {
         } {
             Ok((index, suboptimal)) => Ok(Acquired::Image { index, suboptimal }),
             Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => Ok(Acquired::OutOfDate),
+            Err(vk::Result::ERROR_SURFACE_LOST_KHR) => Err(surface_lost("vkAcquireNextImageKHR")),
             Err(e) => Err(e).context("vkAcquireNextImageKHR"),
         }
     }
@@ -163,6 +164,7 @@ impl Swapchain {
         match unsafe { self.loader.queue_present(*queue, &info) } {
             Ok(false) => Ok(true),
             Ok(true) | Err(vk::Result::ERROR_OUT_OF_DATE_KHR) => Ok(false),
+            Err(vk::Result::ERROR_SURFACE_LOST_KHR) => Err(surface_lost("vkQueuePresentKHR")),
             Err(e) => Err(e).context("vkQueuePresentKHR"),
         }
     }
@@ -178,4 +180,10 @@ impl Drop for Swapchain {
             self.loader.destroy_swapchain(self.raw, None);
         }
     }
+}
+
+/// The window's surface is gone (its compositor died, or the window was
+/// destroyed): nothing to recreate, the run ends.
+fn surface_lost(call: &str) -> anyhow::Error {
+    anyhow::anyhow!("lost the window's surface ({call}: VK_ERROR_SURFACE_LOST_KHR)")
 }
