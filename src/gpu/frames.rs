@@ -29,6 +29,8 @@ pub struct FrameSlot {
 impl FrameSlot {
     fn new(device: &Arc<Device>, i: usize) -> Result<Self> {
         let d = &device.raw;
+        // Made before the pool, so that a failure leaves nothing behind.
+        let profiler = Profiler::new(device, TIMERS_PER_FRAME)?;
         let pool_info = vk::CommandPoolCreateInfo::default()
             .queue_family_index(device.queue_family_index)
             .flags(vk::CommandPoolCreateFlags::TRANSIENT);
@@ -40,7 +42,7 @@ impl FrameSlot {
             cmd: vk::CommandBuffer::null(),
             fence: vk::Fence::null(),
             acquire: vk::Semaphore::null(),
-            profiler: Profiler::new(device, TIMERS_PER_FRAME)?,
+            profiler,
             submitted: false,
             frame: 0,
             device: device.clone(),
