@@ -146,15 +146,16 @@ impl Recorder {
                 }
                 open = None;
             }
-            // Barriers before the timer starts: they are the previous step's cost.
-            self.transition(cmd, &step.uses);
-            external.extend(step.uses.iter().filter(|u| u.external).map(|u| u.image));
             if open.is_none() {
                 if let (Some(name), Some(p)) = (step.timer, profiler.as_deref_mut()) {
                     p.begin(cmd, name)?;
                     open = Some(name);
                 }
             }
+            // The step's barriers count as its own cost: on lavapipe a
+            // barrier is where deferred work (a copy) really runs.
+            self.transition(cmd, &step.uses);
+            external.extend(step.uses.iter().filter(|u| u.external).map(|u| u.image));
             (step.record)(cmd)?;
         }
         if open.is_some() {
