@@ -152,8 +152,8 @@ impl Recorder {
                     open = Some(name);
                 }
             }
-            // The step's barriers count as its own cost: on lavapipe a
-            // barrier is where deferred work (a copy) really runs.
+            // The step's barriers count as its own cost: timed after them,
+            // lavapipe's copies came out faster than memory (BENCHMARKS.md).
             self.transition(cmd, &step.uses);
             external.extend(step.uses.iter().filter(|u| u.external).map(|u| u.image));
             (step.record)(cmd)?;
