@@ -121,10 +121,6 @@ impl FrameRing {
         })
     }
 
-    pub fn in_flight(&self) -> usize {
-        self.slots.len()
-    }
-
     /// Takes the next slot: waits for the frame it held (the frame N back),
     /// and begins its command buffer. Returns the slot's index and the frame
     /// it held before, whose timings its profiler now has.

@@ -124,11 +124,6 @@ impl Recorder {
         self.states.insert(image.raw, access);
     }
 
-    /// Forgets an image about to be destroyed.
-    pub fn forget(&mut self, image: vk::Image) {
-        self.states.remove(&image);
-    }
-
     /// Records `steps` into `cmd` in order, each preceded by the barriers its
     /// declarations need, timing the named ones with `profiler`.
     pub fn record(

@@ -350,11 +350,6 @@ impl Renderer {
         self.ring.wait_all()
     }
 
-    /// Barriers the recorder has recorded so far.
-    pub fn barriers_recorded(&self) -> u64 {
-        self.recorder.barriers
-    }
-
     /// Replaces the layers with `layers` (e.g. a decomposition's, same
     /// extent and count) and runs the present pass alone over them; the
     /// display image then shows exactly those layers.
