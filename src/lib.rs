@@ -16,3 +16,4 @@ pub mod scene;
 pub mod selftest;
 pub mod sim;
 pub mod stats;
+pub mod study;

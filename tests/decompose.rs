@@ -134,7 +134,14 @@ fn known_answer_is_recovered_to_50_db() {
         })
         .collect();
     p.targets = p.op.forward(&known);
-    let (x, history) = solve(&p.op, &p.targets, p.start.clone(), &p.bounds, 300, |_| {});
+    let (x, history) = solve(
+        &p.op,
+        &p.targets,
+        p.start.clone(),
+        &p.bounds,
+        300,
+        |_, _| {},
+    );
     let model = p.op.forward(&x);
     for (s, (m, t)) in model.iter().zip(&p.targets).enumerate() {
         let db = psnr(&y_of(m), &y_of(t));
@@ -218,7 +225,7 @@ fn a_surface_on_a_plane_stays_on_that_plane() {
         true,
     );
     let p = eye_problem(&dir, &cal, 0, &opts(1)).unwrap();
-    let (x, history) = solve(&p.op, &p.targets, p.start.clone(), &p.bounds, 20, |_| {});
+    let (x, history) = solve(&p.op, &p.targets, p.start.clone(), &p.bounds, 20, |_, _| {});
     println!(
         "fit {:.1} dB -> {:.1} dB",
         history[0].psnr_db,

@@ -59,7 +59,12 @@ pub fn plane_diopters(planes: usize) -> Vec<f64> {
 
 /// The tile of a plane at `distance_m` at the prototype's pixel pitch.
 pub fn tile_size(distance_m: f64) -> [u32; 2] {
-    let s = distance_m / REFERENCE_DISTANCE_M;
+    tile_size_at(distance_m, PIXEL_PITCH_MM)
+}
+
+/// The tile of a plane at `distance_m` at `pitch_mm` per pixel.
+pub fn tile_size_at(distance_m: f64, pitch_mm: f64) -> [u32; 2] {
+    let s = distance_m / REFERENCE_DISTANCE_M * PIXEL_PITCH_MM / pitch_mm;
     [
         (REFERENCE_TILE_PX[0] as f64 * s).round() as u32,
         (REFERENCE_TILE_PX[1] as f64 * s).round() as u32,
@@ -70,8 +75,17 @@ pub fn tile_size(distance_m: f64) -> [u32; 2] {
 /// each eye's tiles stacked near (top) to far, centred in the eye's column,
 /// [`GAP_PX`] apart and from the edges; the monitor just fits them.
 pub fn synthetic_toml(planes: usize) -> String {
+    synthetic_toml_at(planes, PIXEL_PITCH_MM)
+}
+
+/// [`synthetic_toml`] on a monitor of `pitch_mm` per pixel (tiles scale
+/// inversely, the field stays the prototype's).
+pub fn synthetic_toml_at(planes: usize, pitch_mm: f64) -> String {
     let diopters = plane_diopters(planes);
-    let sizes: Vec<[u32; 2]> = diopters.iter().map(|d| tile_size(1.0 / d)).collect();
+    let sizes: Vec<[u32; 2]> = diopters
+        .iter()
+        .map(|d| tile_size_at(1.0 / d, pitch_mm))
+        .collect();
     let column = sizes.iter().map(|s| s[0]).max().unwrap_or(1);
     let width = 3 * GAP_PX + 2 * column;
     let height = GAP_PX + sizes.iter().map(|s| s[1] + GAP_PX).sum::<u32>();
@@ -84,7 +98,7 @@ pub fn synthetic_toml(planes: usize) -> String {
          [monitor]\n\
          width_px = {width}\n\
          height_px = {height}\n\
-         pixel_pitch_mm = {PIXEL_PITCH_MM}\n\
+         pixel_pitch_mm = {pitch_mm}\n\
          refresh_hz = 41.0\n\
          bits_per_channel = 8\n\n\
          [eyes]\n\
@@ -118,8 +132,13 @@ pub fn synthetic_toml(planes: usize) -> String {
 /// A valid calibration with `planes` (at least 1) planes per eye; see
 /// [`synthetic_toml`].
 pub fn synthetic_calibration(planes: usize) -> Calibration {
+    synthetic_calibration_at(planes, PIXEL_PITCH_MM)
+}
+
+/// [`synthetic_calibration`] at `pitch_mm` per pixel (see [`synthetic_toml_at`]).
+pub fn synthetic_calibration_at(planes: usize, pitch_mm: f64) -> Calibration {
     let origin = format!("synthetic:{planes}-planes");
-    Calibration::from_toml(&synthetic_toml(planes), &origin, None)
+    Calibration::from_toml(&synthetic_toml_at(planes, pitch_mm), &origin, None)
         .expect("the synthetic calibration is valid")
 }
 
@@ -147,6 +166,27 @@ impl Timed {
     }
 }
 
+/// `warmup` frames rendered and dropped, then the GPU and CPU times of
+/// `frames` frames: the one timer of `bench filter` and `dioptra study`.
+/// `tick` runs after every frame (a progress bar).
+pub fn timed_frames(
+    r: &mut Renderer,
+    warmup: usize,
+    frames: usize,
+    mut tick: impl FnMut(),
+) -> Result<Vec<FrameTimes>> {
+    for _ in 0..warmup {
+        r.frame()?;
+        tick();
+    }
+    let mut times = Vec::with_capacity(frames);
+    for _ in 0..frames {
+        times.push(r.frame()?);
+        tick();
+    }
+    Ok(times)
+}
+
 fn time_renderer(
     device: &Arc<Device>,
     cal: &Calibration,
@@ -156,15 +196,7 @@ fn time_renderer(
     bar: &ProgressBar,
 ) -> Result<Timed> {
     let mut r = Renderer::new(device, cal, scene, options)?;
-    for _ in 0..opts.warmup {
-        r.frame()?;
-        bar.inc(1);
-    }
-    let mut times = Vec::with_capacity(opts.frames);
-    for _ in 0..opts.frames {
-        times.push(r.frame()?);
-        bar.inc(1);
-    }
+    let times = timed_frames(&mut r, opts.warmup, opts.frames, || bar.inc(1))?;
     let used: u64 = r
         .layout
         .views

@@ -8,6 +8,7 @@ pub mod render;
 pub mod run;
 pub mod selftest;
 pub mod simulate;
+pub mod study;
 pub mod weights;
 
 use clap::{Parser, Subcommand};
@@ -48,6 +49,9 @@ pub enum Command {
     /// The optimal decomposition: plane images by least squares on the
     /// retinal images over accommodation states, from a render's layers.
     Decompose(decompose::DecomposeArgs),
+    /// What accuracy costs in time: configurations x scenes, each timed and
+    /// scored in one run: study.csv, study.json, study.md, pareto.png, atf.png.
+    Study(study::StudyArgs),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -61,6 +65,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Selftest(a) => selftest::run(&a),
         Command::Simulate(c) => simulate::run(&c),
         Command::Decompose(a) => decompose::run(&a),
+        Command::Study(a) => study::run(&a),
     }
 }
 

@@ -97,23 +97,7 @@ fn render_optimal(a: &RenderArgs, options: RenderOptions) -> anyhow::Result<()> 
     let result = (|| -> anyhow::Result<()> {
         write_outputs(&tmp.join("tent"), &cal, &scene, &options, &rendered)?;
         let (layers, report) = decompose_dir(&tmp.join("tent"), &cal, &o, |_, _| {})?;
-        let planes = cal.planes.len();
-        for (l, size) in rendered.layer_sizes.clone().iter().enumerate() {
-            let x = &layers[l / planes].0[l % planes];
-            let w = size[0] as usize;
-            for y in 0..size[1] {
-                for xx in 0..size[0] {
-                    let i = y as usize * w + xx as usize;
-                    let t = rendered.layers.get(l, xx, y);
-                    // As the 16-bit layer PNGs store them, so that the
-                    // display shows exactly the layers written.
-                    let q = |v: f32| (v.clamp(0.0, 1.0) * 65535.0).round() / 65535.0;
-                    rendered
-                        .layers
-                        .set(l, xx, y, [q(x[0][i]), q(x[1][i]), q(x[2][i]), t[3]]);
-                }
-            }
-        }
+        crate::decompose::problem::install_layers(&mut rendered, &layers, cal.planes.len());
         let t = r.present_layers(&rendered.layers)?;
         rendered.display = r.read_display()?;
         ctx.check_validation()?;

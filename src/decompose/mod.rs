@@ -107,14 +107,16 @@ fn psnr(mse: f64) -> f64 {
 }
 
 /// Runs `iterations` of monotone FISTA from `start` (clamped first).
-/// Returns the final layers and one record per iteration (iteration 0: the start).
+/// Returns the final layers and one record per iteration (iteration 0: the
+/// start); `progress` sees each record with the iterate it describes (so a
+/// caller can keep the layers after 1, 4, 16, ... iterations of one run).
 pub fn solve(
     op: &Operator,
     targets: &Images,
     start: Images,
     bounds: &[f32],
     iterations: usize,
-    mut progress: impl FnMut(&Iteration),
+    mut progress: impl FnMut(&Iteration, &Images),
 ) -> (Images, Vec<Iteration>) {
     let t_start = Instant::now();
     let step = (1.0 / op.lipschitz()) as f32;
@@ -130,7 +132,7 @@ pub fn solve(
         ms: t_start.elapsed().as_secs_f64() * 1e3,
         total_ms: t_start.elapsed().as_secs_f64() * 1e3,
     }];
-    progress(&history[0]);
+    progress(&history[0], &x);
     let (mut y, mut ay) = (x.clone(), ax.clone());
     let mut t = 1.0f64;
     for k in 1..=iterations {
@@ -191,7 +193,7 @@ pub fn solve(
             ms: t0.elapsed().as_secs_f64() * 1e3,
             total_ms: t_start.elapsed().as_secs_f64() * 1e3,
         };
-        progress(&rec);
+        progress(&rec, &x);
         history.push(rec);
     }
     (x, history)

@@ -293,7 +293,7 @@ pub fn decompose_dir(
             p.start.clone(),
             &p.bounds,
             o.iterations,
-            |r| progress(eye, r),
+            |r, _| progress(eye, r),
         );
         eyes.push(EyeReport {
             eye: EYE_NAMES[eye].to_string(),
@@ -371,4 +371,29 @@ pub fn write_dir(
     set.add("timing.json", serde_json::to_vec_pretty(&timing)?);
     set.add("decompose.json", serde_json::to_vec_pretty(report)?);
     set.commit()
+}
+
+/// Puts decomposed layers ([eye][plane] channels, as [`decompose_dir`]
+/// returns them) into a render's layers, rounded as the 16-bit layer PNGs
+/// store them, so that the display presents exactly the layers written;
+/// alpha (coverage) is the render's own.
+pub fn install_layers(
+    rendered: &mut crate::render::headless::Rendered,
+    layers: &[(Images, Vec<[usize; 2]>)],
+    planes: usize,
+) {
+    let q = |v: f32| (v.clamp(0.0, 1.0) * 65535.0).round() / 65535.0;
+    for (l, size) in rendered.layer_sizes.clone().iter().enumerate() {
+        let x = &layers[l / planes].0[l % planes];
+        let w = size[0] as usize;
+        for y in 0..size[1] {
+            for xx in 0..size[0] {
+                let i = y as usize * w + xx as usize;
+                let t = rendered.layers.get(l, xx, y);
+                rendered
+                    .layers
+                    .set(l, xx, y, [q(x[0][i]), q(x[1][i]), q(x[2][i]), t[3]]);
+            }
+        }
+    }
 }

@@ -38,6 +38,11 @@ pub fn render_frames(r: &mut Renderer, frames: usize) -> Result<Rendered> {
     for _ in 0..frames.max(1) {
         times.push(r.frame()?);
     }
+    read_back(r, times)
+}
+
+/// The last frame `r` rendered, read back, with the `times` of the frames.
+pub fn read_back(r: &Renderer, times: Vec<FrameTimes>) -> Result<Rendered> {
     let info = r.device().info();
     Ok(Rendered {
         device_name: info.name.clone(),

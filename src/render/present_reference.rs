@@ -219,6 +219,21 @@ fn encode(tp: &TileParams, lut: &[f32], y: f32, threshold: f32) -> u16 {
     (lo + up as u32) as u16
 }
 
+/// What the present pass is asked to encode at tile pixel t (tile-local):
+/// the layer's bilinear sample times the gain ratio, clamped to [0, 1] as
+/// `encode` clamps it (linear RGB).
+pub fn target_pixel(tp: &TileParams, layers: &Layers, t: [u32; 2]) -> [f32; 3] {
+    let c = sample(tp, layers, layer_point(tp, t));
+    std::array::from_fn(|i| {
+        let y = c[i] * tp.gain_ratio;
+        if y > 0.0 {
+            y.min(1.0)
+        } else {
+            0.0
+        }
+    })
+}
+
 /// The RGB codes of one tile pixel t (tile-local) of tile `tp`.
 pub fn present_pixel(tp: &TileParams, lut: &[f32], layers: &Layers, t: [u32; 2]) -> [u16; 3] {
     let m = [tp.origin[0] as u32 + t[0], tp.origin[1] as u32 + t[1]];

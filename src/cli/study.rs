@@ -1,0 +1,139 @@
+//! `dioptra study`: the accuracy-versus-time study (`crate::study`).
+
+use crate::render::output::{check_writable, OutputSet};
+use crate::study::grid::{parse_filters, parse_outputs, parse_planes, Axes};
+use crate::study::{self, StudyOptions, StudyScene};
+use anyhow::{Context, Result};
+use clap::Args;
+use std::path::PathBuf;
+
+#[derive(Args, Debug)]
+pub struct StudyArgs {
+    /// Scenes, comma-separated (default: builtin:ramp, builtin:occlusion,
+    /// gratings at 2, 4 and 8 cpd at 2.2 D and the Utah teapot; --quick:
+    /// ramp, occlusion and the 4 cpd grating).
+    #[arg(long)]
+    pub scenes: Option<String>,
+    /// Depth filters: box, tent, optimal:N (N iterations of the decomposition).
+    #[arg(long)]
+    pub filters: Option<String>,
+    /// Plane sets: cal (the calibration's own planes and tiles) or a count 2
+    /// to 8 spread evenly over the prototype's 1.87-3.21 D.
+    #[arg(long)]
+    pub planes: Option<String>,
+    /// Output encodings: dither8, nearest8, dither10.
+    #[arg(long)]
+    pub outputs: Option<String>,
+    /// A few configurations and scenes, 5 states, on the small layout of
+    /// calibration/laptop.toml (the prototype's planes and field at 0.45 of
+    /// its pixels) unless --calibration is given.
+    #[arg(long)]
+    pub quick: bool,
+    /// Calibration of the `cal` plane set, whose pixel pitch the even plane
+    /// sets share (default: the built-in 2004 prototype).
+    #[arg(long)]
+    pub calibration: Option<PathBuf>,
+    #[arg(long, default_value_t = 4.0)]
+    pub pupil_mm: f64,
+    /// Accommodation states of the focal stack (default 9; --quick 5).
+    #[arg(long)]
+    pub states: Option<usize>,
+    /// Timed frames per configuration (at least 10 for the medians the study quotes).
+    #[arg(long)]
+    pub frames: Option<usize>,
+    #[arg(long, default_value_t = 3)]
+    pub warmup: usize,
+    #[arg(long)]
+    pub device: Option<String>,
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// calibration/laptop.toml, built in.
+fn laptop() -> crate::calibration::Calibration {
+    crate::calibration::Calibration::from_toml(
+        include_str!("../../calibration/laptop.toml"),
+        "builtin:laptop",
+        None,
+    )
+    .expect("calibration/laptop.toml is valid")
+}
+
+pub fn run(a: &StudyArgs) -> Result<()> {
+    // Everything is checked before the first render.
+    let d = if a.quick { Axes::quick() } else { Axes::full() };
+    let axes = Axes {
+        filters: match &a.filters {
+            Some(s) => parse_filters(s)?,
+            None => d.filters,
+        },
+        planes: match &a.planes {
+            Some(s) => parse_planes(s)?,
+            None => d.planes,
+        },
+        outputs: match &a.outputs {
+            Some(s) => parse_outputs(s)?,
+            None => d.outputs,
+        },
+    };
+    if !(a.pupil_mm.is_finite() && a.pupil_mm > 0.0 && a.pupil_mm <= 10.0) {
+        anyhow::bail!("--pupil-mm: must be in (0, 10] mm, got {}", a.pupil_mm);
+    }
+    let frames = a.frames.unwrap_or(10);
+    if frames == 0 {
+        anyhow::bail!("--frames: must be at least 1");
+    }
+    let states = a.states.unwrap_or(if a.quick { 5 } else { 9 });
+    if states == 0 {
+        anyhow::bail!("--states: must be at least 1");
+    }
+    let specs: Vec<String> = match &a.scenes {
+        Some(s) => s
+            .split(',')
+            .map(|x| x.trim().to_string())
+            .filter(|x| !x.is_empty())
+            .collect(),
+        None if a.quick => study::QUICK_SCENES.iter().map(|s| s.to_string()).collect(),
+        None => study::FULL_SCENES.iter().map(|s| s.to_string()).collect(),
+    };
+    if specs.is_empty() {
+        anyhow::bail!("--scenes: empty: give at least one scene");
+    }
+    let scenes = specs
+        .iter()
+        .map(|s| StudyScene::load(s).with_context(|| "--scenes".to_string()))
+        .collect::<Result<Vec<_>>>()?;
+    let base = match (&a.calibration, a.quick) {
+        (Some(p), _) => crate::calibration::Calibration::load(p)?,
+        (None, false) => crate::calibration::Calibration::builtin(),
+        (None, true) => laptop(),
+    };
+    check_writable(&a.out).context("--out")?;
+    let o = StudyOptions {
+        grid: axes.grid(),
+        states,
+        pupil_mm: a.pupil_mm,
+        warmup: a.warmup,
+        frames,
+        progress: true,
+        device: a.device.clone(),
+    };
+    let report = study::run(&scenes, &base, &o)?;
+    let mut set = OutputSet::new(&a.out)?;
+    set.add("study.csv", study::report::csv(&report).into_bytes());
+    set.add("study.json", serde_json::to_vec_pretty(&report)?);
+    set.add("study.md", study::report::markdown(&report).into_bytes());
+    set.add("pareto.png", study::plot::pareto_png(&report)?);
+    set.add("atf.png", study::plot::atf_png(&report, &base)?);
+    set.commit()?;
+    print!("{}", study::report::markdown(&report));
+    println!(
+        "\n{} rows in {:.0} s; wrote {}",
+        report.rows.len(),
+        report.total_s,
+        a.out
+            .join("study.{csv,json,md}, pareto.png, atf.png")
+            .display()
+    );
+    Ok(())
+}

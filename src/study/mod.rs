@@ -1,0 +1,563 @@
+//! `dioptra study`: what accuracy costs in time. Every configuration of the
+//! grid ([`grid`]) is rendered on every scene, timed and scored in one run:
+//!
+//! - **cost**: GPU ms per frame (scene + filter + present, median over the
+//!   timed frames after warm-up, from timestamps: the same timer as
+//!   `bench filter`, [`crate::bench::filter::timed_frames`]) and the CPU ms
+//!   of any CPU stage (the decomposition);
+//! - **accuracy** per eye: focal-stack PSNR and SSIM against the depth-aware
+//!   layered reference (`crate::sim::stack`, the code `simulate stack`
+//!   runs, on the render written as `simulate stack` reads it), mean and
+//!   worst over the accommodation states; the apparent focal distance's
+//!   error ([`atf`]); the output encoding's intensity error ([`intensity`]).
+//!
+//! Each render goes through a folder under the system's temporary folder
+//! (removed at the end), so the scores are exactly those `simulate stack`
+//! gives that folder.
+
+pub mod atf;
+pub mod grid;
+pub mod intensity;
+pub mod plot;
+pub mod report;
+
+use crate::bench::filter::timed_frames;
+use crate::calibration::{Calibration, EYE_NAMES};
+use crate::decompose::problem::{
+    eye_problem, fit_states, install_layers, write_dir, DecomposeOptions, DecomposeReport,
+    EyeReport,
+};
+use crate::gpu::context::{ContextOptions, GpuContext};
+use crate::passes::PresentForm;
+use crate::render::headless::{read_back, write_outputs, Rendered};
+use crate::render::renderer::{FrameTimes, LayerFormat, Placement, RenderOptions, Renderer};
+use crate::scene::Scene;
+use crate::sim::stack::{run_stack, StackOptions, StackReport};
+use anyhow::{Context, Result};
+use atf::GratingTarget;
+use grid::{Config, StudyFilter};
+use indicatif::{ProgressBar, ProgressStyle};
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+/// Spatial frequencies of the apparent-focus error (cycles per degree).
+pub const ATF_CPDS: [f64; 3] = [2.0, 4.0, 8.0];
+
+/// What the accuracy figures are measured against.
+pub const REFERENCE: &str = "layered depth-aware reference (src/sim/stack.rs: the layers' radiance at the depth PNGs' depths, blurred per depth slice and composited)";
+
+/// One scene of the study.
+pub struct StudyScene {
+    pub spec: String,
+    pub scene: Scene,
+    pub grating: Option<GratingTarget>,
+}
+
+impl StudyScene {
+    pub fn load(spec: &str) -> Result<Self> {
+        Ok(StudyScene {
+            spec: spec.to_string(),
+            scene: crate::scene::load_scene(spec)?,
+            grating: GratingTarget::of_spec(spec)?,
+        })
+    }
+}
+
+/// The scenes of the full study: continuous depth, depth edges, gratings
+/// between the far and mid planes (2.2 D: 0.33 D from each), a real model.
+pub const FULL_SCENES: [&str; 6] = [
+    "builtin:ramp",
+    "builtin:occlusion",
+    "builtin:grating?cpd=2&diopters=2.2",
+    "builtin:grating?cpd=4&diopters=2.2",
+    "builtin:grating?cpd=8&diopters=2.2",
+    "tests/data/obj/utah_teapot.obj",
+];
+pub const QUICK_SCENES: [&str; 3] = [
+    "builtin:ramp",
+    "builtin:occlusion",
+    "builtin:grating?cpd=4&diopters=2.2",
+];
+
+#[derive(Clone, Debug)]
+pub struct StudyOptions {
+    pub grid: Vec<Config>,
+    pub states: usize,
+    pub pupil_mm: f64,
+    pub warmup: usize,
+    pub frames: usize,
+    pub progress: bool,
+    pub device: Option<String>,
+}
+
+/// One eye's scores.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct EyeScores {
+    pub eye: String,
+    pub psnr_mean_db: f64,
+    pub psnr_worst_db: f64,
+    pub ssim_mean: f64,
+    pub ssim_worst: f64,
+    pub intensity: intensity::IntensityError,
+    /// Measured apparent distance of the grating (D), grating scenes only.
+    pub grating_apparent_d: Option<f64>,
+    pub states_d: Vec<f64>,
+    pub psnr_db: Vec<f64>,
+}
+
+/// One configuration on one scene.
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct Row {
+    pub scene: String,
+    pub config: String,
+    pub filter: String,
+    pub planes: String,
+    pub planes_d: Vec<f64>,
+    pub output: String,
+    pub bits: u32,
+    /// Medians over the timed frames (ms); for the decomposition, those of
+    /// the tent render its layers came from (the same passes run).
+    pub scene_ms: f64,
+    pub filter_ms: f64,
+    pub present_ms: f64,
+    pub gpu_ms: f64,
+    pub frame_over_scene: f64,
+    /// Lowest and highest per-frame GPU ms (scene + filter + present).
+    pub gpu_ms_range: [f64; 2],
+    /// The decomposition's CPU time, both eyes (setup + iterations).
+    pub cpu_ms: f64,
+    pub psnr_mean_db: f64,
+    pub psnr_worst_db: f64,
+    pub ssim_mean: f64,
+    pub ssim_worst: f64,
+    /// The decomposition's own objective over its fit states (RGB PSNR, dB),
+    /// mean of the eyes.
+    pub fit_psnr_db: Option<f64>,
+    /// Worst |apparent - true| (D) over the scene's depths at ATF_CPDS
+    /// (analytic; None where the filter has no per-depth weights).
+    pub atf_error_d: Vec<Option<f64>>,
+    /// The depths the ATF error is the worst over (D).
+    pub depths_d: Vec<f64>,
+    /// Measured on a grating scene: worst over eyes of apparent - true (D).
+    pub grating_error_d: Option<f64>,
+    pub intensity_rms: f64,
+    pub intensity_max: f64,
+    pub eyes: Vec<EyeScores>,
+}
+
+#[derive(Clone, Debug, serde::Serialize)]
+pub struct StudyReport {
+    pub device: String,
+    pub api_version: String,
+    pub machine: String,
+    pub reference: &'static str,
+    pub pupil_mm: f64,
+    pub states: usize,
+    pub warmup: usize,
+    pub frames: usize,
+    pub configurations: usize,
+    pub scenes: Vec<String>,
+    pub total_s: f64,
+    pub rows: Vec<Row>,
+}
+
+/// A folder under the system's temporary folder, removed when dropped.
+struct Scratch(PathBuf);
+
+impl Scratch {
+    fn new() -> Result<Self> {
+        let nanos = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.subsec_nanos());
+        let p = std::env::temp_dir().join(format!("dioptra-study-{}-{nanos}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&p);
+        std::fs::create_dir_all(&p).with_context(|| format!("{}: cannot create", p.display()))?;
+        Ok(Scratch(p))
+    }
+}
+
+impl Drop for Scratch {
+    fn drop(&mut self) {
+        let _ = std::fs::remove_dir_all(&self.0);
+    }
+}
+
+/// The scene's depths (D) for the ATF error: the reference's depth slices of
+/// both eyes, without "no surface" (0 D, what the depth PNGs store where
+/// nothing was drawn).
+fn scene_depths(reports: &[StackReport]) -> Vec<f64> {
+    let mut d: Vec<f64> = reports
+        .iter()
+        .flat_map(|r| r.slices_d.iter().copied())
+        .filter(|&d| d >= 0.01)
+        .collect();
+    d.sort_by(|a, b| a.total_cmp(b));
+    d.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
+    d
+}
+
+fn machine() -> String {
+    let cores = std::thread::available_parallelism().map_or(0, |n| n.get());
+    format!("{} cores ({})", cores, std::env::consts::ARCH)
+}
+
+struct Timing {
+    scene_ms: f64,
+    filter_ms: f64,
+    present_ms: f64,
+    gpu_ms: f64,
+    range: [f64; 2],
+}
+
+fn timing(times: &[FrameTimes]) -> Timing {
+    let med = |f: fn(&FrameTimes) -> f64| crate::stats::median(times.iter().map(f));
+    let per_frame: Vec<f64> = times
+        .iter()
+        .map(|t| t.scene_ms + t.filter_ms + t.present_ms)
+        .collect();
+    Timing {
+        scene_ms: med(|t| t.scene_ms),
+        filter_ms: med(|t| t.filter_ms),
+        present_ms: med(|t| t.present_ms),
+        gpu_ms: crate::stats::median(per_frame.iter().copied()),
+        range: [
+            per_frame.iter().cloned().fold(f64::INFINITY, f64::min),
+            per_frame.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+        ],
+    }
+}
+
+/// Everything measured on one render folder.
+struct Scored {
+    reports: Vec<StackReport>,
+    eyes: Vec<EyeScores>,
+}
+
+fn score(
+    dir: &Path,
+    cal: &Calibration,
+    rendered: &Rendered,
+    scene: &StudyScene,
+    o: &StudyOptions,
+) -> Result<Scored> {
+    let so = StackOptions {
+        states: o.states,
+        pupil_mm: o.pupil_mm,
+        ..StackOptions::default()
+    };
+    let errors = intensity::intensity_errors(cal, &rendered.layers, &rendered.display);
+    let mut reports = Vec::new();
+    let mut eyes = Vec::new();
+    for (eye, name) in EYE_NAMES.iter().enumerate() {
+        let r = run_stack(dir, cal, eye, &so)?;
+        let psnr: Vec<f64> = r.states.iter().map(|s| s.psnr_db).collect();
+        let ssim: Vec<f64> = r.states.iter().map(|s| s.ssim).collect();
+        let n = psnr.len().max(1) as f64;
+        let grating_apparent_d = match &scene.grating {
+            Some(g) => Some(atf::measured_apparent_d(dir, cal, eye, o.pupil_mm, g)?),
+            None => None,
+        };
+        eyes.push(EyeScores {
+            eye: name.to_string(),
+            psnr_mean_db: psnr.iter().sum::<f64>() / n,
+            psnr_worst_db: psnr.iter().cloned().fold(f64::INFINITY, f64::min),
+            ssim_mean: ssim.iter().sum::<f64>() / n,
+            ssim_worst: ssim.iter().cloned().fold(f64::INFINITY, f64::min),
+            intensity: errors[eye],
+            grating_apparent_d,
+            states_d: r.states.iter().map(|s| s.accommodation_d).collect(),
+            psnr_db: psnr,
+        });
+        reports.push(r);
+    }
+    Ok(Scored { reports, eyes })
+}
+
+#[allow(clippy::too_many_arguments)]
+fn row(
+    scene: &StudyScene,
+    cfg: &Config,
+    cal: &Calibration,
+    t: &Timing,
+    cpu_ms: f64,
+    fit_psnr_db: Option<f64>,
+    s: &Scored,
+    o: &StudyOptions,
+) -> Result<Row> {
+    let depths_d = scene_depths(&s.reports);
+    let stack = cal.plane_stack();
+    let atf_error_d = ATF_CPDS
+        .iter()
+        .map(|&cpd| match cfg.filter {
+            StudyFilter::Optimal(_) => Ok(None),
+            f => atf::analytic_worst(&stack, f.rendered(), o.pupil_mm, cpd, &depths_d)
+                .map(|(e, _)| Some(e.abs())),
+        })
+        .collect::<Result<Vec<_>>>()?;
+    let grating_error_d = scene.grating.as_ref().and_then(|g| {
+        s.eyes
+            .iter()
+            .filter_map(|e| e.grating_apparent_d.map(|a| a - g.diopters))
+            .max_by(|a, b| a.abs().total_cmp(&b.abs()))
+    });
+    let worst = |f: fn(&EyeScores) -> f64| s.eyes.iter().map(f).fold(f64::INFINITY, f64::min);
+    let mean = |f: fn(&EyeScores) -> f64| s.eyes.iter().map(f).sum::<f64>() / s.eyes.len() as f64;
+    Ok(Row {
+        scene: scene.spec.clone(),
+        config: cfg.label(),
+        filter: cfg.filter.to_string(),
+        planes: cfg.planes.to_string(),
+        planes_d: cal.planes.iter().map(|p| p.diopters()).collect(),
+        output: cfg.output.to_string(),
+        bits: cfg.output.bits(),
+        scene_ms: t.scene_ms,
+        filter_ms: t.filter_ms,
+        present_ms: t.present_ms,
+        gpu_ms: t.gpu_ms,
+        frame_over_scene: t.gpu_ms / t.scene_ms.max(1e-9),
+        gpu_ms_range: t.range,
+        cpu_ms,
+        psnr_mean_db: mean(|e| e.psnr_mean_db),
+        psnr_worst_db: worst(|e| e.psnr_worst_db),
+        ssim_mean: mean(|e| e.ssim_mean),
+        ssim_worst: worst(|e| e.ssim_worst),
+        fit_psnr_db,
+        atf_error_d,
+        depths_d,
+        grating_error_d,
+        intensity_rms: s.eyes.iter().map(|e| e.intensity.rms).fold(0.0, f64::max),
+        intensity_max: s.eyes.iter().map(|e| e.intensity.max).fold(0.0, f64::max),
+        eyes: s.eyes.clone(),
+    })
+}
+
+fn options(cfg: &Config) -> RenderOptions {
+    RenderOptions {
+        filter: Some(cfg.filter.rendered()),
+        placement: Placement::Fused,
+        layer_format: LayerFormat::F16,
+        with_copy: false,
+        views_per_pass: None,
+        present: PresentForm::Fragment,
+        frames_in_flight: 1,
+    }
+}
+
+/// The decomposition from the tent render in `dir`, kept after each of
+/// `counts` iterations, then presented and scored like any configuration.
+#[allow(clippy::too_many_arguments)]
+fn optimal_rows(
+    dir: &Path,
+    scratch: &Path,
+    r: &mut Renderer,
+    rendered: &Rendered,
+    cal: &Calibration,
+    tent: &Config,
+    counts: &[usize],
+    t: &Timing,
+    scene: &StudyScene,
+    o: &StudyOptions,
+    bar: &ProgressBar,
+) -> Result<Vec<Row>> {
+    let max = counts.iter().copied().max().unwrap_or(0);
+    let d = DecomposeOptions {
+        iterations: max,
+        pupil_mm: o.pupil_mm,
+        ..DecomposeOptions::default()
+    };
+    // Per eye: (setup ms, layer sizes, [(iterations, layers, history)]).
+    let mut eyes = Vec::new();
+    for eye in 0..EYE_NAMES.len() {
+        bar.set_message(format!(
+            "{}: decomposing, {} eye",
+            scene.spec, EYE_NAMES[eye]
+        ));
+        let p = eye_problem(dir, cal, eye, &d)?;
+        let mut history = Vec::new();
+        let mut kept = Vec::new();
+        let (_, _) = crate::decompose::solve(
+            &p.op,
+            &p.targets,
+            p.start.clone(),
+            &p.bounds,
+            max,
+            |rec, x| {
+                history.push(rec.clone());
+                if counts.contains(&rec.iteration) {
+                    kept.push((rec.iteration, x.clone(), history.clone()));
+                }
+            },
+        );
+        eyes.push((
+            p.setup_ms,
+            p.layer_sizes.clone(),
+            p.op.lipschitz(),
+            p.op.grid,
+            kept,
+        ));
+    }
+    let mut rows = Vec::new();
+    for &n in counts {
+        let cfg = Config {
+            filter: StudyFilter::Optimal(n),
+            ..*tent
+        };
+        bar.set_message(format!("{}: {}", scene.spec, cfg.label()));
+        let mut layers = Vec::new();
+        let mut reports = Vec::new();
+        let mut cpu_ms = 0.0;
+        let mut fit = 0.0;
+        for (eye, (setup_ms, sizes, lipschitz, g, kept)) in eyes.iter().enumerate() {
+            let (_, x, history) = kept
+                .iter()
+                .find(|(k, _, _)| *k == n)
+                .context("a kept iterate")?;
+            let solve_ms = history.last().map_or(0.0, |h| h.total_ms);
+            cpu_ms += setup_ms + solve_ms;
+            fit += history.last().map_or(0.0, |h| h.psnr_db) / EYE_NAMES.len() as f64;
+            layers.push((x.clone(), sizes.clone()));
+            reports.push(EyeReport {
+                eye: EYE_NAMES[eye].to_string(),
+                grid: [g.width, g.height],
+                setup_ms: *setup_ms,
+                lipschitz_bound: *lipschitz,
+                iterations: history.clone(),
+                solve_ms,
+            });
+        }
+        let report = DecomposeReport {
+            from: dir.display().to_string(),
+            states_d: fit_states(cal, &d),
+            pupil_mm: o.pupil_mm,
+            bounds: crate::decompose::problem::bounds(cal),
+            method: "monotone FISTA, the iterate after the given count of one run",
+            eyes: reports,
+            total_ms: cpu_ms,
+            ms_per_iteration: 0.0,
+        };
+        let out = scratch.join(format!("optimal-{n}"));
+        write_dir(&out, dir, cal, &layers, &report)?;
+        let mut shown = Rendered {
+            layers: rendered.layers.clone(),
+            depth: rendered.depth.clone(),
+            display: Vec::new(),
+            layer_sizes: rendered.layer_sizes.clone(),
+            times: Vec::new(),
+            device_name: rendered.device_name.clone(),
+            api_version: rendered.api_version.clone(),
+            validation_errors: 0,
+        };
+        install_layers(&mut shown, &layers, cal.planes.len());
+        r.present_layers(&shown.layers)?;
+        shown.display = r.read_display()?;
+        let s = score(&out, cal, &shown, scene, o)?;
+        rows.push(row(scene, &cfg, cal, t, cpu_ms, Some(fit), &s, o)?);
+        bar.inc(1);
+    }
+    Ok(rows)
+}
+
+/// Runs the study: every configuration of `o.grid` on every scene.
+pub fn run(scenes: &[StudyScene], base: &Calibration, o: &StudyOptions) -> Result<StudyReport> {
+    anyhow::ensure!(!o.grid.is_empty(), "the grid is empty");
+    anyhow::ensure!(!scenes.is_empty(), "--scenes: no scene given");
+    anyhow::ensure!(o.frames >= 1, "--frames must be at least 1");
+    anyhow::ensure!(o.states >= 1, "--states must be at least 1");
+    let start = Instant::now();
+    let ctx = GpuContext::new(&ContextOptions::from_env(o.device.clone()))?;
+    let device: Arc<crate::gpu::Device> = ctx.device.clone();
+    let scratch = Scratch::new()?;
+    let total = (scenes.len() * o.grid.len()) as u64;
+    let bar = if o.progress {
+        ProgressBar::new(total)
+    } else {
+        ProgressBar::hidden()
+    };
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] {bar:30} {pos}/{len} rows (left {eta}) {msg}",
+        )
+        .expect("a valid template"),
+    );
+    bar.enable_steady_tick(std::time::Duration::from_millis(250));
+    let optimal: Vec<usize> = o
+        .grid
+        .iter()
+        .filter_map(|c| match c.filter {
+            StudyFilter::Optimal(n) => Some(n),
+            _ => None,
+        })
+        .collect();
+    // The decomposition starts from the tent render of the optimal rows'
+    // planes and output (one axis at a time: the baseline's).
+    let optimal_base = o
+        .grid
+        .iter()
+        .find(|c| matches!(c.filter, StudyFilter::Optimal(_)))
+        .map(|c| Config {
+            filter: StudyFilter::Tent,
+            ..*c
+        });
+    let mut rows = Vec::new();
+    for (si, scene) in scenes.iter().enumerate() {
+        let mut configs: Vec<Config> = o
+            .grid
+            .iter()
+            .copied()
+            .filter(|c| !matches!(c.filter, StudyFilter::Optimal(_)))
+            .collect();
+        if let Some(b) = optimal_base {
+            if !configs.contains(&b) {
+                configs.push(b);
+            }
+        }
+        for cfg in &configs {
+            bar.set_message(format!("{}: {}", scene.spec, cfg.label()));
+            let cal = cfg.calibration(base);
+            let what = || format!("{}: {}", scene.spec, cfg.label());
+            let mut r =
+                Renderer::new(&device, &cal, &scene.scene, options(cfg)).with_context(what)?;
+            let times = timed_frames(&mut r, o.warmup, o.frames, || {}).with_context(what)?;
+            let rendered = read_back(&r, times).with_context(what)?;
+            ctx.check_validation().with_context(what)?;
+            let t = timing(&rendered.times);
+            let dir = scratch
+                .0
+                .join(format!("{si}-{}", cfg.label().replace(' ', "_")));
+            write_outputs(&dir, &cal, &scene.scene, &options(cfg), &rendered)?;
+            if o.grid.contains(cfg) {
+                let s = score(&dir, &cal, &rendered, scene, o).with_context(what)?;
+                rows.push(row(scene, cfg, &cal, &t, 0.0, None, &s, o)?);
+                bar.inc(1);
+            }
+            if Some(*cfg) == optimal_base {
+                rows.extend(
+                    optimal_rows(
+                        &dir, &scratch.0, &mut r, &rendered, &cal, cfg, &optimal, &t, scene, o,
+                        &bar,
+                    )
+                    .with_context(what)?,
+                );
+                ctx.check_validation().with_context(what)?;
+            }
+            let _ = std::fs::remove_dir_all(&dir);
+        }
+    }
+    bar.finish_and_clear();
+    let info = device.info();
+    Ok(StudyReport {
+        device: info.name.clone(),
+        api_version: crate::gpu::version_string(info.api_version),
+        machine: machine(),
+        reference: REFERENCE,
+        pupil_mm: o.pupil_mm,
+        states: o.states,
+        warmup: o.warmup,
+        frames: o.frames,
+        configurations: o.grid.len(),
+        scenes: scenes.iter().map(|s| s.spec.clone()).collect(),
+        total_s: start.elapsed().as_secs_f64(),
+        rows,
+    })
+}

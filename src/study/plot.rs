@@ -1,0 +1,338 @@
+//! `pareto.png` (worst PSNR against cost, one panel per scene, each
+//! configuration a labelled point, the front drawn) and `atf.png` (apparent
+//! against true focal distance per linear filter at 2, 4 and 8 cpd, analytic
+//! curves, with the gratings' measured points of every filter). Axes are
+//! scaled to the data. Text needs the font of `crate::plot_font`; without it
+//! the plots are drawn without text.
+
+use super::report::{cost_ms, pareto};
+use super::{Row, StudyReport, ATF_CPDS};
+use crate::calibration::Calibration;
+use crate::optics::FilterKind;
+use crate::plot_font::font_available;
+use crate::render::output::png_rgb8;
+use anyhow::{anyhow, Result};
+use plotters::coord::Shift;
+use plotters::prelude::*;
+
+type Area<'a> = DrawingArea<BitMapBackend<'a>, Shift>;
+type DynErr = Box<dyn std::error::Error>;
+
+const PALETTE: [RGBColor; 8] = [
+    RGBColor(31, 119, 180),
+    RGBColor(214, 39, 40),
+    RGBColor(44, 160, 44),
+    RGBColor(255, 127, 14),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(23, 190, 207),
+];
+
+fn colour_of(filter: &str) -> RGBColor {
+    match filter {
+        "box" => PALETTE[0],
+        "tent" => PALETTE[1],
+        f => match f
+            .strip_prefix("optimal:")
+            .and_then(|n| n.parse::<usize>().ok())
+        {
+            Some(n) => PALETTE[2 + (n.max(1).ilog2() as usize / 2) % 6],
+            None => BLACK,
+        },
+    }
+}
+
+fn to_png(size: (u32, u32), draw: impl FnOnce(Area) -> Result<(), DynErr>) -> Result<Vec<u8>> {
+    let mut rgb = vec![255u8; (size.0 * size.1 * 3) as usize];
+    {
+        let root = BitMapBackend::with_buffer(&mut rgb, size).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| anyhow!("{e}"))?;
+        draw(root.clone()).map_err(|e| anyhow!("drawing: {e}"))?;
+        root.present().map_err(|e| anyhow!("{e}"))?;
+    }
+    png_rgb8(size.0, size.1, &rgb)
+}
+
+fn padded(lo: f64, hi: f64, frac: f64) -> (f64, f64) {
+    let span = (hi - lo).abs().max(1e-6);
+    (lo - frac * span, hi + frac * span)
+}
+
+/// `pareto.png`.
+pub fn pareto_png(r: &StudyReport) -> Result<Vec<u8>> {
+    pareto_png_with(r, font_available())
+}
+
+pub fn pareto_png_with(r: &StudyReport, text: bool) -> Result<Vec<u8>> {
+    let cols = r.scenes.len().clamp(1, 3);
+    let rows_n = r.scenes.len().div_ceil(cols).max(1);
+    let size = (560 * cols as u32, 460 * rows_n as u32);
+    to_png(size, |root| {
+        let panels = root.split_evenly((rows_n, cols));
+        for (scene, area) in r.scenes.iter().zip(panels) {
+            let rows: Vec<&Row> = r.rows.iter().filter(|x| &x.scene == scene).collect();
+            panel(&area, scene, &rows, text)?;
+        }
+        Ok(())
+    })
+}
+
+fn panel(area: &Area, scene: &str, rows: &[&Row], text: bool) -> Result<(), DynErr> {
+    let finite = |v: f64| v.is_finite();
+    let costs: Vec<f64> = rows
+        .iter()
+        .map(|x| cost_ms(x))
+        .filter(|v| finite(*v) && *v > 0.0)
+        .collect();
+    let psnrs: Vec<f64> = rows
+        .iter()
+        .map(|x| x.psnr_worst_db)
+        .filter(|v| finite(*v))
+        .collect();
+    if costs.is_empty() || psnrs.is_empty() {
+        return Ok(());
+    }
+    let (c0, c1) = (
+        costs.iter().cloned().fold(f64::INFINITY, f64::min),
+        costs.iter().cloned().fold(0.0, f64::max),
+    );
+    // Log axis: the decomposition's seconds and the GPU's milliseconds on one plot.
+    let (x0, x1) = (c0 / 1.4, c1 * 1.4);
+    let (y0, y1) = padded(
+        psnrs.iter().cloned().fold(f64::INFINITY, f64::min),
+        psnrs.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+        0.12,
+    );
+    let mut b = ChartBuilder::on(area);
+    b.margin(12);
+    if text {
+        b.caption(scene, ("sans-serif", 17))
+            .x_label_area_size(40)
+            .y_label_area_size(55);
+    } else {
+        b.x_label_area_size(8).y_label_area_size(8);
+    }
+    // Enough decimals that neighbouring ticks differ (a 0.01 dB range shows).
+    let digits = (-((y1 - y0) / 6.0).log10()).ceil().clamp(1.0, 4.0) as usize;
+    let y_fmt = move |v: &f64| format!("{v:.digits$}");
+    let x_fmt = |v: &f64| format!("{v:.0}");
+    // A log axis only where the costs span a decade (the decomposition's
+    // seconds next to the GPU's milliseconds).
+    let log = x1 / x0 > 10.0;
+    macro_rules! mesh {
+        ($chart:expr, $desc:expr) => {{
+            let mut mesh = $chart.configure_mesh();
+            mesh.light_line_style(RGBColor(235, 235, 235));
+            if text {
+                mesh.x_desc($desc)
+                    .y_desc("worst PSNR (dB)")
+                    .x_label_formatter(&x_fmt)
+                    .y_label_formatter(&y_fmt)
+                    .label_style(("sans-serif", 13))
+                    .axis_desc_style(("sans-serif", 14));
+            } else {
+                mesh.x_labels(0).y_labels(0);
+            }
+            mesh.draw()?;
+        }};
+    }
+    if log {
+        let mut chart = b.build_cartesian_2d((x0..x1).log_scale(), y0..y1)?;
+        mesh!(chart, "cost per frame: GPU + CPU ms (log scale)");
+        points(&mut chart, rows, text)
+    } else {
+        let (x0, x1) = padded(c0, c1, 0.15);
+        let mut chart = b.build_cartesian_2d(x0.max(0.0)..x1, y0..y1)?;
+        mesh!(chart, "cost per frame: GPU + CPU ms");
+        points(&mut chart, rows, text)
+    }
+}
+
+fn points<X>(
+    chart: &mut ChartContext<
+        '_,
+        BitMapBackend<'_>,
+        Cartesian2d<X, plotters::coord::types::RangedCoordf64>,
+    >,
+    rows: &[&Row],
+    text: bool,
+) -> Result<(), DynErr>
+where
+    X: Ranged<ValueType = f64>,
+{
+    let finite = |v: f64| v.is_finite();
+    let front = pareto(rows);
+    let mut line: Vec<(f64, f64)> = front
+        .iter()
+        .map(|&i| (cost_ms(rows[i]), rows[i].psnr_worst_db))
+        .collect();
+    line.sort_by(|a, b| a.0.total_cmp(&b.0));
+    chart.draw_series(LineSeries::new(line, BLACK.stroke_width(2)))?;
+    for (i, x) in rows.iter().enumerate() {
+        let p = (cost_ms(x), x.psnr_worst_db);
+        if !(finite(p.0) && p.0 > 0.0 && finite(p.1)) {
+            continue;
+        }
+        let c = colour_of(&x.filter);
+        let on = front.contains(&i);
+        chart.draw_series(std::iter::once(Circle::new(
+            p,
+            if on { 6 } else { 4 },
+            if on { c.filled() } else { c.stroke_width(2) },
+        )))?;
+        if text {
+            // Labels alternate above and below their points, so that
+            // neighbours of similar cost stay readable.
+            let dy = if i % 2 == 0 { -16 } else { 6 };
+            chart.draw_series(std::iter::once(
+                EmptyElement::at(p)
+                    + Text::new(
+                        x.config.clone(),
+                        (8, dy),
+                        ("sans-serif", 11).into_font().color(&c),
+                    ),
+            ))?;
+        }
+    }
+    Ok(())
+}
+
+/// `atf.png`: analytic curves for box and tent on the planes of `cal`, the
+/// gratings' measured points from the rows on those planes.
+pub fn atf_png(r: &StudyReport, cal: &Calibration) -> Result<Vec<u8>> {
+    atf_png_with(r, cal, font_available())
+}
+
+pub fn atf_png_with(r: &StudyReport, cal: &Calibration, text: bool) -> Result<Vec<u8>> {
+    let stack = cal.plane_stack();
+    let planes: Vec<f64> = cal.planes.iter().map(|p| p.diopters()).collect();
+    let lo = planes.iter().cloned().fold(f64::INFINITY, f64::min) - 0.4;
+    let hi = planes.iter().cloned().fold(f64::NEG_INFINITY, f64::max) + 0.4;
+    let n = 121;
+    let truth: Vec<f64> = (0..n)
+        .map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64)
+        .collect();
+    let mut curves = Vec::new();
+    for cpd in ATF_CPDS {
+        for kind in FilterKind::ALL {
+            let ys = truth
+                .iter()
+                .map(|&d| super::atf::analytic_apparent_d(&stack, kind, r.pupil_mm, cpd, d))
+                .collect::<Result<Vec<f64>>>()?;
+            curves.push((cpd, kind, ys));
+        }
+    }
+    let same_planes = |x: &Row| {
+        x.planes_d.len() == planes.len()
+            && x.planes_d
+                .iter()
+                .zip(&planes)
+                .all(|(a, b)| (a - b).abs() < 1e-9)
+            && x.output == "dither8"
+    };
+    let points: Vec<(f64, f64, f64, String)> = r
+        .rows
+        .iter()
+        .filter(|x| same_planes(x))
+        .filter_map(|x| {
+            let g = super::atf::GratingTarget::of_spec(&x.scene).ok()??;
+            let e = x.grating_error_d?;
+            Some((g.cpd, g.diopters, g.diopters + e, x.filter.clone()))
+        })
+        .collect();
+    let size = (1500, 520);
+    to_png(size, |root| {
+        let panels = root.split_evenly((1, ATF_CPDS.len()));
+        for (k, (cpd, area)) in ATF_CPDS.iter().zip(panels).enumerate() {
+            let mut ys: Vec<f64> = curves
+                .iter()
+                .filter(|c| c.0 == *cpd)
+                .flat_map(|c| c.2.iter().copied())
+                .collect();
+            ys.extend(points.iter().filter(|p| p.0 == *cpd).map(|p| p.2));
+            ys.extend([lo, hi]);
+            let (y0, y1) = padded(
+                ys.iter().cloned().fold(f64::INFINITY, f64::min),
+                ys.iter().cloned().fold(f64::NEG_INFINITY, f64::max),
+                0.05,
+            );
+            let mut b = ChartBuilder::on(&area);
+            b.margin(12);
+            if text {
+                b.caption(
+                    format!("{cpd} cpd, {} mm pupil", r.pupil_mm),
+                    ("sans-serif", 17),
+                )
+                .x_label_area_size(40)
+                .y_label_area_size(50);
+            } else {
+                b.x_label_area_size(8).y_label_area_size(8);
+            }
+            let mut chart = b.build_cartesian_2d(lo..hi, y0..y1)?;
+            {
+                let mut mesh = chart.configure_mesh();
+                mesh.light_line_style(RGBColor(235, 235, 235));
+                if text {
+                    mesh.x_desc("true distance (D)")
+                        .y_desc("apparent focal distance (D)")
+                        .label_style(("sans-serif", 13))
+                        .axis_desc_style(("sans-serif", 14));
+                } else {
+                    mesh.x_labels(0).y_labels(0);
+                }
+                mesh.draw()?;
+            }
+            chart.draw_series(DashedLineSeries::new(
+                [(lo, lo), (hi, hi)],
+                6,
+                4,
+                RGBColor(150, 150, 150).stroke_width(1),
+            ))?;
+            for &p in &planes {
+                chart.draw_series(LineSeries::new(
+                    [(p, y0), (p, y1)],
+                    RGBColor(220, 220, 220).stroke_width(1),
+                ))?;
+            }
+            for (c, kind, ys) in curves.iter().filter(|c| c.0 == *cpd) {
+                let colour = colour_of(kind.name());
+                let s = chart.draw_series(LineSeries::new(
+                    truth.iter().copied().zip(ys.iter().copied()),
+                    colour.stroke_width(2),
+                ))?;
+                if text && k == 0 {
+                    s.label(format!("{} (analytic)", kind.name()))
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                        });
+                }
+                let _ = c;
+            }
+            let mut labelled: Vec<String> = Vec::new();
+            for (_, t, a, f) in points.iter().filter(|p| p.0 == *cpd) {
+                let colour = colour_of(f);
+                let s = chart.draw_series(std::iter::once(Cross::new(
+                    (*t, *a),
+                    7,
+                    colour.stroke_width(2),
+                )))?;
+                if text && k == 0 && !labelled.contains(f) {
+                    labelled.push(f.clone());
+                    s.label(format!("{f} (measured, grating)"))
+                        .legend(move |(x, y)| Cross::new((x + 9, y), 5, colour.stroke_width(2)));
+                }
+            }
+            if text && k == 0 {
+                chart
+                    .configure_series_labels()
+                    .position(SeriesLabelPosition::UpperLeft)
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .label_font(("sans-serif", 12))
+                    .draw()?;
+            }
+        }
+        Ok(())
+    })
+}

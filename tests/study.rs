@@ -1,0 +1,381 @@
+//! `dioptra study` as a user runs it: the quick grid end to end with the
+//! orderings the optics guarantees, its timer against `bench filter`'s, its
+//! scores against `simulate stack` run by hand, and bad input.
+
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn dioptra(args: &[&str], env: &[(&str, &str)]) -> Output {
+    let mut c = Command::new(env!("CARGO_BIN_EXE_dioptra"));
+    c.args(args).current_dir(env!("CARGO_MANIFEST_DIR"));
+    for (k, v) in env {
+        c.env(k, v);
+    }
+    c.output().unwrap()
+}
+
+fn tmp(name: &str) -> PathBuf {
+    let p = std::env::temp_dir().join(format!("dioptra-study-test-{name}-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&p);
+    p
+}
+
+fn ok(o: &Output) {
+    assert!(
+        o.status.success(),
+        "stdout: {}\nstderr: {}",
+        String::from_utf8_lossy(&o.stdout),
+        String::from_utf8_lossy(&o.stderr)
+    );
+}
+
+fn json(path: &Path) -> Value {
+    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
+}
+
+fn rows<'a>(v: &'a Value, scene: &str) -> Vec<&'a Value> {
+    v["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .filter(|r| r["scene"] == scene)
+        .collect()
+}
+
+fn find<'a>(rows: &[&'a Value], config: &str) -> &'a Value {
+    rows.iter()
+        .find(|r| r["config"] == config)
+        .unwrap_or_else(|| panic!("no row {config}"))
+}
+
+fn f(v: &Value, key: &str) -> f64 {
+    v[key]
+        .as_f64()
+        .unwrap_or_else(|| panic!("{key} is not a number in {v}"))
+}
+
+/// Every number in the report is finite (JSON has no NaN: serde writes null).
+fn no_nan(v: &Value, path: &str) {
+    match v {
+        Value::Number(n) => assert!(n.as_f64().unwrap().is_finite(), "{path}"),
+        Value::Array(a) => a
+            .iter()
+            .enumerate()
+            .for_each(|(i, x)| no_nan(x, &format!("{path}[{i}]"))),
+        Value::Object(o) => o
+            .iter()
+            .for_each(|(k, x)| no_nan(x, &format!("{path}.{k}"))),
+        _ => {}
+    }
+}
+
+#[test]
+fn quick_study_runs_end_to_end_and_its_orderings_hold() {
+    let out = tmp("quick");
+    let o = dioptra(&["study", "--quick", "--out", out.to_str().unwrap()], &[]);
+    ok(&o);
+    for f in ["study.csv", "study.json", "study.md"] {
+        assert!(std::fs::metadata(out.join(f)).unwrap().len() > 100, "{f}");
+    }
+    for f in ["pareto.png", "atf.png"] {
+        let b = std::fs::read(out.join(f)).unwrap();
+        assert_eq!(&b[..4], b"\x89PNG", "{f}");
+    }
+    let v = json(&out.join("study.json"));
+    // Quick grid: box, tent, optimal:1, optimal:4 at the prototype; box and
+    // tent at 2 and 4 even planes; nearest8 with the tent: 9 per scene.
+    assert_eq!(v["rows"].as_array().unwrap().len(), 9 * 3, "{}", v["rows"]);
+    let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 9 * 3);
+    // Nulls are only where a figure does not apply: the optimal rows' ATF.
+    for r in v["rows"].as_array().unwrap() {
+        let optimal = r["filter"].as_str().unwrap().starts_with("optimal");
+        for e in r["atf_error_d"].as_array().unwrap() {
+            assert_eq!(e.is_null(), optimal, "{r}");
+        }
+        assert!(f(r, "gpu_ms") > 0.0 && f(r, "scene_ms") > 0.0);
+        assert!(f(r, "psnr_worst_db") <= f(r, "psnr_mean_db"));
+        assert!(f(r, "intensity_max") >= f(r, "intensity_rms"));
+    }
+    no_nan(&v, "study");
+
+    // Tent at least as accurate as box on the ramp at the worst state.
+    let ramp = rows(&v, "builtin:ramp");
+    let (tent, bx) = (
+        find(&ramp, "tent cal dither8"),
+        find(&ramp, "box cal dither8"),
+    );
+    assert!(
+        f(tent, "psnr_worst_db") >= f(bx, "psnr_worst_db"),
+        "tent {} dB, box {} dB",
+        tent["psnr_worst_db"],
+        bx["psnr_worst_db"]
+    );
+    for scene in [
+        "builtin:ramp",
+        "builtin:occlusion",
+        "builtin:grating?cpd=4&diopters=2.2",
+    ] {
+        let rs = rows(&v, scene);
+        // More planes over the same span never make the tent's ATF worse.
+        let (two, four) = (find(&rs, "tent 2p dither8"), find(&rs, "tent 4p dither8"));
+        for k in 0..3 {
+            let (a, b) = (
+                two["atf_error_d"][k].as_f64().unwrap(),
+                four["atf_error_d"][k].as_f64().unwrap(),
+            );
+            assert!(
+                b <= a + 1e-9,
+                "{scene}: ATF error {b} D at 4 planes > {a} D at 2 ({k})"
+            );
+        }
+        // The decomposition at more iterations fits its states at least as well,
+        // and both at least as well as the tent layers it starts from.
+        let (o1, o4) = (
+            find(&rs, "optimal:1 cal dither8"),
+            find(&rs, "optimal:4 cal dither8"),
+        );
+        assert!(f(o4, "fit_psnr_db") >= f(o1, "fit_psnr_db"), "{scene}");
+        assert!(f(o4, "cpu_ms") > f(o1, "cpu_ms"), "{scene}");
+        // Nearest codes err more than the dither along visual lines (the
+        // dither's block mean is within a fraction of a code; docs/intensity.md).
+        let (d8, n8) = (
+            find(&rs, "tent cal dither8"),
+            find(&rs, "tent cal nearest8"),
+        );
+        assert!(f(n8, "intensity_rms") > f(d8, "intensity_rms"), "{scene}");
+    }
+    // The grating's measured apparent distance under the tent agrees with the
+    // analytic ATF of the tent's weights (docs/depth-filter.md).
+    let g = find(
+        &rows(&v, "builtin:grating?cpd=4&diopters=2.2"),
+        "tent cal dither8",
+    );
+    let measured = 2.2 + f(g, "grating_error_d");
+    let analytic = {
+        let o = dioptra(
+            &[
+                "simulate",
+                "atf",
+                "--planes",
+                "3.21,2.54,1.87",
+                "--filter",
+                "tent",
+                "--pupil-mm",
+                "4",
+                "--cpd",
+                "4",
+                "--target-d",
+                "2.2",
+                "--json",
+            ],
+            &[],
+        );
+        ok(&o);
+        let a: Value = serde_json::from_slice(&o.stdout).unwrap();
+        a["apparent_d"].as_f64().unwrap()
+    };
+    assert!(
+        (measured - analytic).abs() < 0.05,
+        "measured {measured} D, analytic {analytic} D"
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+#[test]
+fn study_accuracy_agrees_with_simulate_stack_by_hand() {
+    let (render, stack, study) = (tmp("render"), tmp("stack"), tmp("one"));
+    ok(&dioptra(
+        &[
+            "render",
+            "--scene",
+            "builtin:occlusion",
+            "--out",
+            render.to_str().unwrap(),
+        ],
+        &[],
+    ));
+    ok(&dioptra(
+        &[
+            "simulate",
+            "stack",
+            "--from",
+            render.to_str().unwrap(),
+            "--states",
+            "5",
+            "--out",
+            stack.to_str().unwrap(),
+        ],
+        &[],
+    ));
+    ok(&dioptra(
+        &[
+            "study",
+            "--scenes",
+            "builtin:occlusion",
+            "--filters",
+            "tent",
+            "--planes",
+            "cal",
+            "--outputs",
+            "dither8",
+            "--states",
+            "5",
+            "--out",
+            study.to_str().unwrap(),
+        ],
+        &[],
+    ));
+    let by_hand = json(&stack.join("stack.json"));
+    let s = json(&study.join("study.json"));
+    assert_eq!(s["rows"].as_array().unwrap().len(), 1);
+    let left = &s["rows"][0]["eyes"][0];
+    let states = by_hand["runs"][0]["states"].as_array().unwrap();
+    assert_eq!(states.len(), 5);
+    for (i, st) in states.iter().enumerate() {
+        let (a, b) = (f(st, "psnr_db"), left["psnr_db"][i].as_f64().unwrap());
+        assert!(
+            (a - b).abs() < 1e-9,
+            "state {i}: simulate stack {a} dB, study {b} dB"
+        );
+        assert!((f(st, "accommodation_d") - left["states_d"][i].as_f64().unwrap()).abs() < 1e-12);
+    }
+    for d in [render, stack, study] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+#[test]
+fn study_times_agree_with_bench_filter() {
+    // Both validation off, as `bench filter` always runs.
+    let env = [("DIOPTRA_VALIDATION", "0")];
+    let (bench, study) = (tmp("bench"), tmp("timed"));
+    ok(&dioptra(
+        &[
+            "bench",
+            "filter",
+            "--max-planes",
+            "3",
+            "--frames",
+            "10",
+            "--out",
+            bench.to_str().unwrap(),
+        ],
+        &env,
+    ));
+    ok(&dioptra(
+        &[
+            "study",
+            "--scenes",
+            "builtin:default",
+            "--filters",
+            "tent",
+            "--planes",
+            "3",
+            "--outputs",
+            "dither8",
+            "--states",
+            "1",
+            "--out",
+            study.to_str().unwrap(),
+        ],
+        &env,
+    ));
+    let b = json(&bench.join("bench.json"));
+    let row = b["rows"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["planes"] == 3 && r["filter"] == "tent")
+        .unwrap();
+    // The fused placement, as the study renders.
+    let bench_ms = f(row, "fused_scene_ms") + f(row, "fused_present_ms");
+    let s = json(&study.join("study.json"));
+    let r = &s["rows"][0];
+    let study_ms = f(r, "gpu_ms");
+    // The noise of one run on a shared machine: the study's own frames
+    // spread, and a third either way between two runs of the same frames.
+    let (lo, hi) = (
+        r["gpu_ms_range"][0].as_f64().unwrap(),
+        r["gpu_ms_range"][1].as_f64().unwrap(),
+    );
+    let ratio = study_ms / bench_ms;
+    assert!(
+        (lo / 1.33..=hi * 1.33).contains(&bench_ms) && (0.75..=1.33).contains(&ratio),
+        "study {study_ms} ms (frames {lo}..{hi}), bench filter {bench_ms} ms"
+    );
+    for d in [bench, study] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// One line on stderr, non-zero exit, nothing written.
+fn refused(args: &[&str], out: &Path, key: &str) {
+    let o = dioptra(args, &[]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success(), "{args:?} succeeded");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+    assert!(err.contains(key), "{args:?}: {err}");
+    assert!(
+        !out.exists() || std::fs::read_dir(out).unwrap().next().is_none(),
+        "{args:?} wrote into {}",
+        out.display()
+    );
+}
+
+#[test]
+fn bad_input_is_one_line_and_writes_nothing() {
+    let out = tmp("bad");
+    let o = out.to_str().unwrap();
+    refused(
+        &["study", "--scenes", "builtin:nope", "--out", o],
+        &out,
+        "no such built-in scene 'nope'",
+    );
+    refused(
+        &["study", "--scenes", "missing.obj", "--out", o],
+        &out,
+        "missing.obj: scene file not found",
+    );
+    refused(
+        &["study", "--filters", "tent,gauss", "--out", o],
+        &out,
+        "--filters: unknown filter 'gauss'",
+    );
+    refused(
+        &["study", "--planes", "1", "--out", o],
+        &out,
+        "--planes: '1'",
+    );
+    refused(
+        &["study", "--outputs", "10bit", "--out", o],
+        &out,
+        "--outputs: unknown output '10bit'",
+    );
+    refused(
+        &["study", "--filters", ",", "--out", o],
+        &out,
+        "--filters: empty",
+    );
+    refused(
+        &["study", "--scenes", ",", "--out", o],
+        &out,
+        "--scenes: empty",
+    );
+    // A file where the folder should be.
+    let file = tmp("file");
+    std::fs::write(&file, b"x").unwrap();
+    refused(
+        &[
+            "study",
+            "--quick",
+            "--out",
+            file.join("sub").to_str().unwrap(),
+        ],
+        &file.join("sub"),
+        "--out",
+    );
+    assert_eq!(std::fs::read(&file).unwrap(), b"x");
+    let _ = std::fs::remove_file(&file);
+}
