@@ -54,6 +54,26 @@ fn display_matches_cpu_present_reference() {
     assert!(c.passed, "{c}");
 }
 
+/// Layers at half the tiles' resolution, magnified by the present pass: the
+/// display equals the CPU present reference on the GPU's layers, on the
+/// prototype and on the layout with a turned, a flipped and a warped tile
+/// (the magnification is folded into each tile's inverse warp,
+/// `src/frame_plan/tiles.rs`, whose sample points the unit tests of
+/// `src/render/present_reference.rs` check against the tile's f64 geometry).
+#[test]
+fn half_resolution_layers_match_the_cpu_references() {
+    let cals = [
+        Calibration::builtin().with_layer_divisor(2),
+        selftest::general_calibration().with_layer_divisor(2),
+    ];
+    for c in &cals {
+        let full = c.tiles[0].full_layer_size();
+        assert_eq!(c.tiles[0].layer_size(), full.map(|v| v.div_ceil(2)));
+    }
+    let c = selftest::display::check(&mut gpu(), &cals);
+    assert!(c.passed, "{c}");
+}
+
 /// End to end: `display` decoded through each plane's transfer function and
 /// gain, summed over one eye's planes along 36 visual lines, reproduces the
 /// single-plane radiance within the optics core's bound plus the rgba16f

@@ -83,11 +83,12 @@ fn quick_study_runs_end_to_end_and_its_orderings_hold() {
         assert_eq!(&b[..4], b"\x89PNG", "{f}");
     }
     let v = json(&out.join("study.json"));
-    // Quick grid: box, tent, optimal:1, optimal:4 at the prototype; box and
-    // tent at 2 and 4 even planes; nearest8 with the tent: 9 per scene.
-    assert_eq!(v["rows"].as_array().unwrap().len(), 9 * 3, "{}", v["rows"]);
+    // Quick grid: box, tent, optimal:1, optimal:4 on the calibration; box
+    // and tent on 2 and 4 even planes; nearest8 and half resolution with the
+    // tent: 10 per scene.
+    assert_eq!(v["rows"].as_array().unwrap().len(), 10 * 3, "{}", v["rows"]);
     let csv = std::fs::read_to_string(out.join("study.csv")).unwrap();
-    assert_eq!(csv.lines().count(), 1 + 9 * 3);
+    assert_eq!(csv.lines().count(), 1 + 10 * 3);
     // Nulls are only where a figure does not apply: the optimal rows' ATF.
     for r in v["rows"].as_array().unwrap() {
         let optimal = r["filter"].as_str().unwrap().starts_with("optimal");
@@ -145,6 +146,13 @@ fn quick_study_runs_end_to_end_and_its_orderings_hold() {
             find(&rs, "tent cal nearest8"),
         );
         assert!(f(n8, "intensity_rms") > f(d8, "intensity_rms"), "{scene}");
+        // Half-resolution layers: a quarter of the scene pass's pixels, the
+        // same present pass; against the native render's reference they
+        // lose detail.
+        let half = find(&rs, "tent cal dither8 half");
+        assert!(f(half, "scene_ms") < f(d8, "scene_ms"), "{scene}");
+        assert!(f(half, "gpu_ms") < f(d8, "gpu_ms"), "{scene}");
+        assert!(f(half, "psnr_mean_db") < f(d8, "psnr_mean_db"), "{scene}");
     }
     // The grating's measured apparent distance under the tent agrees with the
     // analytic ATF of the tent's weights (docs/depth-filter.md).
@@ -220,6 +228,8 @@ fn study_accuracy_agrees_with_simulate_stack_by_hand() {
             "cal",
             "--outputs",
             "dither8",
+            "--resolutions",
+            "native",
             "--states",
             "5",
             "--out",
@@ -275,6 +285,8 @@ fn study_times_agree_with_bench_filter() {
             "3",
             "--outputs",
             "dither8",
+            "--resolutions",
+            "native",
             "--states",
             "1",
             "--out",
@@ -352,6 +364,11 @@ fn bad_input_is_one_line_and_writes_nothing() {
         &["study", "--outputs", "10bit", "--out", o],
         &out,
         "--outputs: unknown output '10bit'",
+    );
+    refused(
+        &["study", "--resolutions", "quarter", "--out", o],
+        &out,
+        "--resolutions: unknown resolution 'quarter'",
     );
     refused(
         &["study", "--filters", ",", "--out", o],

@@ -206,6 +206,17 @@ impl Calibration {
         c
     }
 
+    /// This display with every layer rendered at 1/k of its tile's
+    /// resolution on each axis and magnified by the present pass
+    /// ([`Tile::layer_divisor`]).
+    pub fn with_layer_divisor(&self, k: u32) -> Calibration {
+        let mut c = self.clone();
+        for t in &mut c.tiles {
+            t.layer_divisor = k.max(1);
+        }
+        c
+    }
+
     pub fn encoder(&self, plane: usize) -> PlaneEncoder {
         let p = &self.planes[plane];
         let q = if self.dither {
@@ -608,6 +619,7 @@ impl Builder<'_> {
                 flip_y: t.flip_y,
                 rotation,
                 warp,
+                layer_divisor: 1,
             };
             for (j, other) in slots.iter().flatten() {
                 if other.overlaps(&tile) {

@@ -41,17 +41,36 @@ pub struct Tile {
     pub flip_y: bool,
     pub rotation: QuarterTurns,
     pub warp: Homography,
+    /// Layers rendered at 1/k of the tile's resolution on each axis (rounded
+    /// up) and magnified by the present pass; 1 for one layer pixel per tile
+    /// pixel. Not a calibration key: a render option (`dioptra study`'s
+    /// resolution axis) that lives here so every map between layer and
+    /// monitor sees it.
+    pub layer_divisor: u32,
 }
 
 impl Tile {
     /// Size of the layer rendered for this tile: the tile's size with the
-    /// rotation undone, so layer pixels map one to one onto tile pixels.
+    /// rotation undone (so that layer pixels map one to one onto tile
+    /// pixels), divided by [`Tile::layer_divisor`] rounded up.
     pub fn layer_size(&self) -> [u32; 2] {
+        let k = self.layer_divisor.max(1);
+        self.full_layer_size().map(|v| v.div_ceil(k))
+    }
+
+    /// The layer size at one layer pixel per tile pixel.
+    pub fn full_layer_size(&self) -> [u32; 2] {
         if self.rotation.swaps_axes() {
             [self.size[1], self.size[0]]
         } else {
             self.size
         }
+    }
+
+    /// Full-size layer pixels per layer pixel, per layer axis (1 at full size).
+    pub fn layer_magnification(&self) -> [f64; 2] {
+        let (full, l) = (self.full_layer_size(), self.layer_size());
+        [full[0] as f64 / l[0] as f64, full[1] as f64 / l[1] as f64]
     }
 
     pub fn contains(&self, x: u32, y: u32) -> bool {
@@ -78,7 +97,17 @@ impl Tile {
 
     /// Layer coordinates -> tile-local coordinates on an ideal display (no warp).
     pub fn layer_to_ideal(&self, p: DVec2) -> DVec2 {
-        let [w, h] = self.layer_size().map(|v| v as f64);
+        let m = self.layer_magnification();
+        self.oriented_to_ideal(
+            DVec2::new(p.x * m[0], p.y * m[1]),
+            self.full_layer_size(),
+        )
+    }
+
+    /// The flips and quarter turns of a layer of size `wh`: its coordinates
+    /// -> tile-local ideal coordinates.
+    pub fn oriented_to_ideal(&self, p: DVec2, wh: [u32; 2]) -> DVec2 {
+        let [w, h] = wh.map(|v| v as f64);
         let u = if self.flip_x { w - p.x } else { p.x };
         let v = if self.flip_y { h - p.y } else { p.y };
         match self.rotation.0 {
@@ -91,7 +120,14 @@ impl Tile {
 
     /// Inverse of [`Tile::layer_to_ideal`].
     pub fn ideal_to_layer(&self, q: DVec2) -> DVec2 {
-        let [w, h] = self.layer_size().map(|v| v as f64);
+        let p = self.ideal_to_oriented(q, self.full_layer_size());
+        let m = self.layer_magnification();
+        DVec2::new(p.x / m[0], p.y / m[1])
+    }
+
+    /// Inverse of [`Tile::oriented_to_ideal`].
+    pub fn ideal_to_oriented(&self, q: DVec2, wh: [u32; 2]) -> DVec2 {
+        let [w, h] = wh.map(|v| v as f64);
         let (u, v) = match self.rotation.0 {
             0 => (q.x, q.y),
             1 => (q.y, h - q.x),
@@ -134,6 +170,7 @@ mod tests {
                     flip_y: flips & 2 != 0,
                     rotation: QuarterTurns(turns),
                     warp: Homography::identity(),
+                    layer_divisor: 1,
                 };
                 assert_eq!(t.layer_size(), [50, 30]);
                 let p = DVec2::new(3.25, 17.5);
@@ -154,7 +191,42 @@ mod tests {
             flip_y: false,
             rotation: QuarterTurns(1),
             warp: Homography::identity(),
+            layer_divisor: 1,
         };
         assert_eq!(t.layer_to_ideal(DVec2::ZERO), DVec2::new(30.0, 0.0));
+    }
+
+    #[test]
+    fn a_divided_layer_covers_the_whole_tile() {
+        for turns in 0..4 {
+            for flips in 0..4 {
+                let t = Tile {
+                    eye: 0,
+                    plane: 0,
+                    origin: [0, 0],
+                    size: if turns % 2 == 1 { [31, 51] } else { [51, 31] },
+                    flip_x: flips & 1 != 0,
+                    flip_y: flips & 2 != 0,
+                    rotation: QuarterTurns(turns),
+                    warp: Homography::identity(),
+                    layer_divisor: 2,
+                };
+                assert_eq!(t.layer_size(), [26, 16]);
+                let [w, h] = t.layer_size().map(|v| v as f64);
+                // The layer's corners land on the tile's corners.
+                let mut corners: Vec<[i64; 2]> = [(0.0, 0.0), (w, 0.0), (0.0, h), (w, h)]
+                    .iter()
+                    .map(|&(x, y)| {
+                        let q = t.layer_to_ideal(DVec2::new(x, y));
+                        [q.x.round() as i64, q.y.round() as i64]
+                    })
+                    .collect();
+                corners.sort();
+                let (tw, th) = (t.size[0] as i64, t.size[1] as i64);
+                assert_eq!(corners, vec![[0, 0], [0, th], [tw, 0], [tw, th]]);
+                let p = DVec2::new(3.25, 11.5);
+                assert!((t.ideal_to_layer(t.layer_to_ideal(p)) - p).length() < 1e-12);
+            }
+        }
     }
 }

@@ -114,6 +114,12 @@ fn render_optimal(a: &RenderArgs, options: RenderOptions) -> anyhow::Result<()> 
         }
         for n in names {
             set.add(&n, std::fs::read(src.join(&n))?);
+            // The tent render's layers: the reference of `simulate stack`
+            // (`crate::sim::stack::reference_dir`).
+            if n.starts_with("layers/") {
+                let r = format!("{}/{n}", crate::sim::stack::REFERENCE_SUBDIR);
+                set.add(&r, std::fs::read(tmp.join("tent").join(&n))?);
+            }
         }
         let mut timing: serde_json::Value =
             serde_json::from_slice(&std::fs::read(src.join("timing.json"))?)?;

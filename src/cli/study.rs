@@ -1,7 +1,7 @@
 //! `dioptra study`: the accuracy-versus-time study (`crate::study`).
 
 use crate::render::output::{check_writable, OutputSet};
-use crate::study::grid::{parse_filters, parse_outputs, parse_planes, Axes};
+use crate::study::grid::{parse_filters, parse_outputs, parse_planes, parse_resolutions, Axes};
 use crate::study::{self, StudyOptions, StudyScene};
 use anyhow::{Context, Result};
 use clap::Args;
@@ -24,6 +24,10 @@ pub struct StudyArgs {
     /// Output encodings: dither8, nearest8, dither10.
     #[arg(long)]
     pub outputs: Option<String>,
+    /// Layer resolutions: native, half (layers at half the tiles' pixels on
+    /// each axis, magnified by the present pass).
+    #[arg(long)]
+    pub resolutions: Option<String>,
     /// A few configurations and scenes, 5 states, on the small layout of
     /// calibration/laptop.toml (the prototype's planes and field at 0.45 of
     /// its pixels) unless --calibration is given.
@@ -74,6 +78,10 @@ pub fn run(a: &StudyArgs) -> Result<()> {
         outputs: match &a.outputs {
             Some(s) => parse_outputs(s)?,
             None => d.outputs,
+        },
+        resolutions: match &a.resolutions {
+            Some(s) => parse_resolutions(s)?,
+            None => d.resolutions,
         },
     };
     if !(a.pupil_mm.is_finite() && a.pupil_mm > 0.0 && a.pupil_mm <= 10.0) {

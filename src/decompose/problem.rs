@@ -198,8 +198,10 @@ pub fn eye_problem(
     o: &DecomposeOptions,
 ) -> Result<EyeProblem> {
     let t0 = Instant::now();
-    let stack = load_eye(dir, cal, eye)?;
-    let reference = load_reference(dir, cal, eye, &stack)?;
+    // A decomposed folder's targets are those of the render it came from.
+    let source = crate::sim::stack::reference_dir(dir);
+    let stack = load_eye(&source, cal, eye)?;
+    let reference = load_reference(&source, cal, eye, &stack)?;
     let sl = slices(&reference.depth_d, o.max_slices);
     let g = stack.grid;
     let pupil_m = o.pupil_mm * 1e-3;
@@ -351,6 +353,18 @@ pub fn write_dir(
             let [w, h] = sizes[pi];
             let name = format!("layers/{}-{}.png", EYE_NAMES[eye], p.name);
             set.add(&name, layer_png(&x[pi], w, h)?);
+            // The render decomposed, whose layers' sum is the scene's
+            // radiance: the reference `simulate stack` scores against.
+            for depth in [false, true] {
+                let src = layer_path(from, eye, &p.name, depth);
+                let bytes = std::fs::read(&src)
+                    .with_context(|| format!("{}: cannot read", src.display()))?;
+                let rel = src.strip_prefix(from).unwrap_or(&src).to_path_buf();
+                set.add(
+                    &format!("{}/{}", crate::sim::stack::REFERENCE_SUBDIR, rel.display()),
+                    bytes,
+                );
+            }
             let depth = layer_path(from, eye, &p.name, true);
             let bytes = std::fs::read(&depth)
                 .with_context(|| format!("{}: cannot read", depth.display()))?;

@@ -4,6 +4,7 @@
 //! reference (`src/render/present_reference.rs`) both read these.
 
 use crate::calibration::Calibration;
+use glam::{DMat3, DVec2, DVec3};
 
 /// Orientation bits: bit 0 flip x, bit 1 flip y, bits 2-3 quarter turns.
 pub const ORIENT_FLIP_X: u32 = 1;
@@ -94,6 +95,25 @@ pub fn transfer_lut(cal: &Calibration) -> Vec<f32> {
         .collect()
 }
 
+/// Ideal tile coordinates -> the coordinates whose flips and turns about the
+/// layer's own size (what the shader's ideal_to_layer undoes) give the
+/// layer's pixel: the identity for a full-size layer; for a divided one
+/// (`Tile::layer_divisor`) an affine map, folded into the inverse warp so
+/// the shaders need nothing new.
+fn layer_frame(tile: &crate::calibration::tile::Tile) -> DMat3 {
+    if tile.layer_divisor <= 1 {
+        return DMat3::IDENTITY;
+    }
+    let wh = tile.layer_size();
+    let a = |x: f64, y: f64| tile.oriented_to_ideal(tile.ideal_to_layer(DVec2::new(x, y)), wh);
+    let (a0, a1, a2) = (a(0.0, 0.0), a(1.0, 0.0), a(0.0, 1.0));
+    DMat3::from_cols(
+        DVec3::new(a1.x - a0.x, a1.y - a0.y, 0.0),
+        DVec3::new(a2.x - a0.x, a2.y - a0.y, 0.0),
+        DVec3::new(a0.x, a0.y, 1.0),
+    )
+}
+
 /// One [`TileParams`] per view, in view order (eye-major).
 pub fn tile_params(cal: &Calibration) -> Vec<TileParams> {
     let bases = lut_bases(cal);
@@ -103,14 +123,14 @@ pub fn tile_params(cal: &Calibration) -> Vec<TileParams> {
         .map(|view| {
             let (eye, plane) = (view / n, view % n);
             let tile = cal.tile(eye, plane);
-            let m = tile.warp.inverse_matrix();
+            let m = layer_frame(tile) * tile.warp.inverse_matrix();
             let row = |r: usize| {
                 let v = m.row(r);
                 [v.x as f32, v.y as f32, v.z as f32, 0.0]
             };
             let orient = ((tile.flip_x as u32) * ORIENT_FLIP_X)
                 | ((tile.flip_y as u32) * ORIENT_FLIP_Y)
-                | ((tile.warp.is_identity() as u32) * ORIENT_NO_WARP)
+                | (((tile.warp.is_identity() && tile.layer_divisor <= 1) as u32) * ORIENT_NO_WARP)
                 | (((tile.rotation.0 as u32) & 3) << ORIENT_TURNS_SHIFT);
             let ls = tile.layer_size();
             let p = &cal.planes[plane];

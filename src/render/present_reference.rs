@@ -334,7 +334,13 @@ mod tests {
 
     #[test]
     fn params_match_the_calibration() {
-        let cal = general();
+        for k in [1, 2, 3] {
+            params_match(&general().with_layer_divisor(k));
+        }
+    }
+
+    fn params_match(cal: &Calibration) {
+        let cal = cal.clone();
         let params = tile_params(&cal);
         let lut = transfer_lut(&cal);
         assert_eq!(params.len(), 6);
@@ -347,7 +353,10 @@ mod tests {
             assert_eq!(tp.orient & 1 != 0, t.flip_x);
             assert_eq!(tp.orient & 2 != 0, t.flip_y);
             assert_eq!(((tp.orient >> 2) & 3) as u8, t.rotation.0);
-            assert_eq!(tp.orient & ORIENT_NO_WARP != 0, t.warp.is_identity());
+            assert_eq!(
+                tp.orient & ORIENT_NO_WARP != 0,
+                t.warp.is_identity() && t.layer_divisor == 1
+            );
             assert_eq!(tp.layer_size, t.layer_size().map(|v| v as i32));
             // The f32 path agrees with the f64 geometry.
             for t_px in [[0, 0], [17, 5], [t.size[0] - 1, t.size[1] - 1]] {

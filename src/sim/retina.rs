@@ -272,7 +272,11 @@ pub fn resample(
 /// Loads `DIR/layers/<eye>-<plane>.png` for every plane of `eye` and puts
 /// them on the eye's common grid.
 pub fn load_eye(dir: &Path, cal: &Calibration, eye: usize) -> Result<EyeStack> {
-    let grid = eye_grid(cal, eye);
+    load_eye_on(dir, cal, eye, eye_grid(cal, eye))
+}
+
+/// [`load_eye`] onto a given grid (another render's, to compare on one grid).
+pub fn load_eye_on(dir: &Path, cal: &Calibration, eye: usize, grid: AngularGrid) -> Result<EyeStack> {
     let mut planes = Vec::new();
     for (pi, p) in cal.planes.iter().enumerate() {
         let path = dir

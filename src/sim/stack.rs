@@ -448,12 +448,43 @@ fn decomposition_summary(dir: &Path, eye: usize) -> Option<DecompositionSummary>
     })
 }
 
-/// The whole comparison for one eye of a render output.
+/// Where a render folder's reference radiance and depth come from: the
+/// folder itself, or for a decomposed folder the render it was decomposed
+/// from, kept in its `reference/` (`crate::decompose::problem::write_dir`):
+/// the decomposed layers' sum is not the scene's radiance.
+pub fn reference_dir(dir: &Path) -> std::path::PathBuf {
+    let r = dir.join(REFERENCE_SUBDIR);
+    if r.join("layers").is_dir() {
+        r
+    } else {
+        dir.to_path_buf()
+    }
+}
+
+/// The subfolder of a decomposed folder holding the render it came from.
+pub const REFERENCE_SUBDIR: &str = "reference";
+
+/// The whole comparison for one eye of a render output, against its own
+/// reference ([`reference_dir`]).
 pub fn run_stack(
     dir: &Path,
     cal: &Calibration,
     eye: usize,
     o: &StackOptions,
+) -> Result<StackReport> {
+    run_stack_against(dir, cal, eye, o, None)
+}
+
+/// [`run_stack`] against the reference of another render of the same scene
+/// (`reference`: its folder and calibration), on that render's eye grid, so
+/// that renders of other resolutions or planes are scored against one
+/// reference on one grid.
+pub fn run_stack_against(
+    dir: &Path,
+    cal: &Calibration,
+    eye: usize,
+    o: &StackOptions,
+    reference: Option<(&Path, &Calibration)>,
 ) -> Result<StackReport> {
     if !(o.pupil_mm.is_finite() && o.pupil_mm > 0.0) {
         bail!("pupil must be finite and > 0, got {} mm", o.pupil_mm);
@@ -464,8 +495,16 @@ pub fn run_stack(
     let optimal = render_filter_name(dir)? == "optimal";
     let filter = if optimal { None } else { render_filter(dir)? };
     let t0 = Instant::now();
-    let stack = retina::load_eye(dir, cal, eye)?;
-    let reference = load_reference(dir, cal, eye, &stack)?;
+    let own = reference_dir(dir);
+    let (ref_dir, ref_cal) = reference.unwrap_or((own.as_path(), cal));
+    let grid = retina::eye_grid(ref_cal, eye);
+    let stack = retina::load_eye_on(dir, cal, eye, grid)?;
+    let reference = if ref_dir == dir {
+        load_reference(dir, cal, eye, &stack)?
+    } else {
+        let ref_stack = retina::load_eye_on(ref_dir, ref_cal, eye, grid)?;
+        load_reference(ref_dir, ref_cal, eye, &ref_stack)?
+    };
     let sl = slices(&reference.depth_d, o.max_slices);
     let load_ms = t0.elapsed().as_secs_f64() * 1e3;
     let g = stack.grid;

@@ -37,10 +37,21 @@ impl GratingTarget {
         let Some(rest) = spec.strip_prefix("builtin:") else {
             return Ok(None);
         };
-        let p = crate::scene::spec::Params::parse(rest)?;
+        let mut p = crate::scene::spec::Params::parse(rest)?;
         if p.name != "grating" {
             return Ok(None);
         }
+        // The keys builtin:grating takes (src/scene/builtin.rs).
+        p.keys(&[
+            "cpd",
+            "distance_m",
+            "diopters",
+            "contrast",
+            "mean",
+            "width_deg",
+            "height_deg",
+            "phase_deg",
+        ])?;
         let d = crate::scene::builtin::Grating::default();
         Ok(Some(GratingTarget {
             cpd: p.f32("cpd", d.cpd)? as f64,

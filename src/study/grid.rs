@@ -2,10 +2,10 @@
 //! and the grid made of them.
 //!
 //! The full product of the default axes is 6 filters x 5 plane sets x 3
-//! outputs = 90 configurations per scene, most of which say nothing a
+//! outputs x 2 resolutions = 180 configurations per scene, most of which say nothing a
 //! neighbour does not; the grid is therefore one axis at a time around the
 //! prototype's own configuration (tent, the prototype's 3 planes, 8-bit
-//! dithered), with the plane axis crossed with both linear filters (so that
+//! dithered, native resolution), with the plane axis crossed with both linear filters (so that
 //! box and tent can be compared at every plane count).
 
 use crate::calibration::Calibration;
@@ -141,12 +141,40 @@ pub fn with_monitor_bits(cal: &Calibration, bits: u32) -> Calibration {
     c
 }
 
+/// The layers' resolution.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub enum Resolution {
+    /// One layer pixel per tile pixel.
+    Native,
+    /// Half the tile's pixels on each axis, magnified by the present pass
+    /// (`crate::calibration::tile::Tile::layer_divisor` = 2).
+    Half,
+}
+
+impl Resolution {
+    pub const ALL: [Resolution; 2] = [Resolution::Native, Resolution::Half];
+
+    pub fn name(self) -> &'static str {
+        match self {
+            Resolution::Native => "native",
+            Resolution::Half => "half",
+        }
+    }
+}
+
+impl fmt::Display for Resolution {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
 /// One configuration.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct Config {
     pub filter: StudyFilter,
     pub planes: PlaneSet,
     pub output: Output,
+    pub resolution: Resolution,
 }
 
 impl Config {
@@ -154,7 +182,18 @@ impl Config {
         filter: StudyFilter::Tent,
         planes: PlaneSet::Calibration,
         output: Output::Dither8,
+        resolution: Resolution::Native,
     };
+
+    /// The render every configuration on the same planes is scored
+    /// against: the tent at native resolution (its layers' sum is the
+    /// scene's radiance on the finest grid those planes have).
+    pub fn reference(planes: PlaneSet) -> Config {
+        Config {
+            planes,
+            ..Config::BASELINE
+        }
+    }
 
     /// A short label for tables and plots, e.g. "tent 3p dither8" or
     /// "box cal nearest8".
@@ -163,7 +202,10 @@ impl Config {
             PlaneSet::Calibration => "cal".to_string(),
             PlaneSet::Even(n) => format!("{n}p"),
         };
-        format!("{} {} {}", self.filter, planes, self.output)
+        match self.resolution {
+            Resolution::Native => format!("{} {} {}", self.filter, planes, self.output),
+            r => format!("{} {} {} {r}", self.filter, planes, self.output),
+        }
     }
 
     /// The calibration this configuration renders with: `base`, or N even
@@ -175,7 +217,11 @@ impl Config {
                 crate::bench::filter::synthetic_calibration_at(n, base.monitor.pixel_pitch_mm)
             }
         };
-        self.output.apply(&cal)
+        let cal = self.output.apply(&cal);
+        match self.resolution {
+            Resolution::Native => cal,
+            Resolution::Half => cal.with_layer_divisor(2),
+        }
     }
 }
 
@@ -280,12 +326,33 @@ pub fn parse_outputs(list: &str) -> Result<Vec<Output>, AxisError> {
     Ok(out)
 }
 
+/// `native,half`
+pub fn parse_resolutions(list: &str) -> Result<Vec<Resolution>, AxisError> {
+    let mut out = Vec::new();
+    for s in items("resolutions", list)? {
+        let r = Resolution::ALL
+            .into_iter()
+            .find(|r| r.name() == s)
+            .ok_or_else(|| {
+                axis_err(
+                    "resolutions",
+                    format!("unknown resolution '{s}' (expected native or half)"),
+                )
+            })?;
+        if !out.contains(&r) {
+            out.push(r);
+        }
+    }
+    Ok(out)
+}
+
 /// The axes' values.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Axes {
     pub filters: Vec<StudyFilter>,
     pub planes: Vec<PlaneSet>,
     pub outputs: Vec<Output>,
+    pub resolutions: Vec<Resolution>,
 }
 
 impl Axes {
@@ -307,6 +374,7 @@ impl Axes {
                 PlaneSet::Even(6),
             ],
             outputs: Output::ALL.to_vec(),
+            resolutions: Resolution::ALL.to_vec(),
         }
     }
 
@@ -320,6 +388,7 @@ impl Axes {
             ],
             planes: vec![PlaneSet::Calibration, PlaneSet::Even(2), PlaneSet::Even(4)],
             outputs: vec![Output::Dither8, Output::Nearest8],
+            resolutions: Resolution::ALL.to_vec(),
         }
     }
 
@@ -341,12 +410,18 @@ impl Axes {
         } else {
             self.outputs[0]
         };
+        let res0 = if self.resolutions.contains(&Resolution::Native) {
+            Resolution::Native
+        } else {
+            self.resolutions[0]
+        };
         let mut g = Vec::new();
         for &filter in &self.filters {
             g.push(Config {
                 filter,
                 planes: planes0,
                 output: output0,
+                resolution: res0,
             });
         }
         let linear: Vec<StudyFilter> = self
@@ -366,6 +441,7 @@ impl Axes {
                     filter,
                     planes,
                     output: output0,
+                    resolution: res0,
                 });
             }
         }
@@ -374,6 +450,15 @@ impl Axes {
                 filter: filter0,
                 planes: planes0,
                 output,
+                resolution: res0,
+            });
+        }
+        for &resolution in &self.resolutions {
+            g.push(Config {
+                filter: filter0,
+                planes: planes0,
+                output: output0,
+                resolution,
             });
         }
         g.sort();
@@ -389,18 +474,21 @@ mod tests {
     #[test]
     fn full_grid_is_one_axis_at_a_time() {
         let g = Axes::full().grid();
-        // 6 filters + 5 plane sets x 2 linear filters (2 already counted) + 3 outputs (1 counted).
-        assert_eq!(g.len(), 6 + 8 + 2);
+        // 6 filters + 5 plane sets x 2 linear filters (2 already counted)
+        // + 3 outputs (1 counted) + 2 resolutions (1 counted).
+        assert_eq!(g.len(), 6 + 8 + 2 + 1);
         assert!(g.contains(&Config::BASELINE));
         assert!(g.contains(&Config {
             filter: StudyFilter::Box,
             planes: PlaneSet::Even(6),
-            output: Output::Dither8
+            output: Output::Dither8,
+            resolution: Resolution::Native,
         }));
         assert!(!g.contains(&Config {
             filter: StudyFilter::Optimal(4),
             planes: PlaneSet::Even(6),
-            output: Output::Dither8
+            output: Output::Dither8,
+            resolution: Resolution::Native,
         }));
     }
 
@@ -419,5 +507,6 @@ mod tests {
             vec![PlaneSet::Calibration, PlaneSet::Even(4)]
         );
         assert_eq!(parse_outputs("10bit").unwrap_err().axis, "outputs");
+        assert_eq!(parse_resolutions("quarter").unwrap_err().axis, "resolutions");
     }
 }

@@ -32,7 +32,7 @@ use crate::passes::PresentForm;
 use crate::render::headless::{read_back, write_outputs, Rendered};
 use crate::render::renderer::{FrameTimes, LayerFormat, Placement, RenderOptions, Renderer};
 use crate::scene::Scene;
-use crate::sim::stack::{run_stack, StackOptions, StackReport};
+use crate::sim::stack::{run_stack_against, StackOptions, StackReport};
 use anyhow::{Context, Result};
 use atf::GratingTarget;
 use grid::{Config, StudyFilter};
@@ -234,11 +234,18 @@ struct Scored {
     eyes: Vec<EyeScores>,
 }
 
+/// The render every configuration on one plane set is scored against.
+struct Reference<'a> {
+    dir: &'a Path,
+    cal: &'a Calibration,
+}
+
 fn score(
     dir: &Path,
     cal: &Calibration,
     rendered: &Rendered,
     scene: &StudyScene,
+    reference: &Reference,
     o: &StudyOptions,
 ) -> Result<Scored> {
     let so = StackOptions {
@@ -250,7 +257,7 @@ fn score(
     let mut reports = Vec::new();
     let mut eyes = Vec::new();
     for (eye, name) in EYE_NAMES.iter().enumerate() {
-        let r = run_stack(dir, cal, eye, &so)?;
+        let r = run_stack_against(dir, cal, eye, &so, Some((reference.dir, reference.cal)))?;
         let psnr: Vec<f64> = r.states.iter().map(|s| s.psnr_db).collect();
         let ssim: Vec<f64> = r.states.iter().map(|s| s.ssim).collect();
         let n = psnr.len().max(1) as f64;
@@ -357,6 +364,7 @@ fn optimal_rows(
     counts: &[usize],
     t: &Timing,
     scene: &StudyScene,
+    reference: &Reference,
     o: &StudyOptions,
     bar: &ProgressBar,
 ) -> Result<Vec<Row>> {
@@ -451,7 +459,7 @@ fn optimal_rows(
         install_layers(&mut shown, &layers, cal.planes.len());
         r.present_layers(&shown.layers)?;
         shown.display = r.read_display()?;
-        let s = score(&out, cal, &shown, scene, o)?;
+        let s = score(&out, cal, &shown, scene, reference, o)?;
         rows.push(row(scene, &cfg, cal, t, cpu_ms, Some(fit), &s, o)?);
         bar.inc(1);
     }
@@ -501,47 +509,71 @@ pub fn run(scenes: &[StudyScene], base: &Calibration, o: &StudyOptions) -> Resul
         });
     let mut rows = Vec::new();
     for (si, scene) in scenes.iter().enumerate() {
-        let mut configs: Vec<Config> = o
-            .grid
-            .iter()
-            .copied()
-            .filter(|c| !matches!(c.filter, StudyFilter::Optimal(_)))
-            .collect();
-        if let Some(b) = optimal_base {
-            if !configs.contains(&b) {
-                configs.push(b);
+        let mut plane_sets: Vec<grid::PlaneSet> = Vec::new();
+        for c in &o.grid {
+            if !plane_sets.contains(&c.planes) {
+                plane_sets.push(c.planes);
             }
         }
-        for cfg in &configs {
-            bar.set_message(format!("{}: {}", scene.spec, cfg.label()));
-            let cal = cfg.calibration(base);
-            let what = || format!("{}: {}", scene.spec, cfg.label());
-            let mut r =
-                Renderer::new(&device, &cal, &scene.scene, options(cfg)).with_context(what)?;
-            let times = timed_frames(&mut r, o.warmup, o.frames, || {}).with_context(what)?;
-            let rendered = read_back(&r, times).with_context(what)?;
-            ctx.check_validation().with_context(what)?;
-            let t = timing(&rendered.times);
-            let dir = scratch
-                .0
-                .join(format!("{si}-{}", cfg.label().replace(' ', "_")));
-            write_outputs(&dir, &cal, &scene.scene, &options(cfg), &rendered)?;
-            if o.grid.contains(cfg) {
-                let s = score(&dir, &cal, &rendered, scene, o).with_context(what)?;
-                rows.push(row(scene, cfg, &cal, &t, 0.0, None, &s, o)?);
-                bar.inc(1);
+        for planes in plane_sets {
+            // The reference first, then the grid's other configurations on
+            // these planes (and the decomposition's tent, which may not be one).
+            let reference = Config::reference(planes);
+            let mut configs = vec![reference];
+            configs.extend(
+                o.grid
+                    .iter()
+                    .copied()
+                    .filter(|c| c.planes == planes && c != &reference)
+                    .filter(|c| !matches!(c.filter, StudyFilter::Optimal(_))),
+            );
+            if let Some(b) = optimal_base.filter(|b| b.planes == planes) {
+                if !configs.contains(&b) {
+                    configs.push(b);
+                }
             }
-            if Some(*cfg) == optimal_base {
-                rows.extend(
-                    optimal_rows(
-                        &dir, &scratch.0, &mut r, &rendered, &cal, cfg, &optimal, &t, scene, o,
-                        &bar,
-                    )
-                    .with_context(what)?,
-                );
+            let ref_cal = reference.calibration(base);
+            let ref_dir = scratch.0.join(format!("{si}-reference-{planes}"));
+            for cfg in &configs {
+                bar.set_message(format!("{}: {}", scene.spec, cfg.label()));
+                let cal = cfg.calibration(base);
+                let what = || format!("{}: {}", scene.spec, cfg.label());
+                let mut r =
+                    Renderer::new(&device, &cal, &scene.scene, options(cfg)).with_context(what)?;
+                let times = timed_frames(&mut r, o.warmup, o.frames, || {}).with_context(what)?;
+                let rendered = read_back(&r, times).with_context(what)?;
                 ctx.check_validation().with_context(what)?;
+                let t = timing(&rendered.times);
+                let dir = if cfg == &reference {
+                    ref_dir.clone()
+                } else {
+                    scratch.0.join(format!("{si}-{}", cfg.label().replace(' ', "_")))
+                };
+                write_outputs(&dir, &cal, &scene.scene, &options(cfg), &rendered)?;
+                let against = Reference {
+                    dir: &ref_dir,
+                    cal: &ref_cal,
+                };
+                if o.grid.contains(cfg) {
+                    let s = score(&dir, &cal, &rendered, scene, &against, o).with_context(what)?;
+                    rows.push(row(scene, cfg, &cal, &t, 0.0, None, &s, o)?);
+                    bar.inc(1);
+                }
+                if Some(*cfg) == optimal_base {
+                    rows.extend(
+                        optimal_rows(
+                            &dir, &scratch.0, &mut r, &rendered, &cal, cfg, &optimal, &t, scene,
+                            &against, o, &bar,
+                        )
+                        .with_context(what)?,
+                    );
+                    ctx.check_validation().with_context(what)?;
+                }
+                if dir != ref_dir {
+                    let _ = std::fs::remove_dir_all(&dir);
+                }
             }
-            let _ = std::fs::remove_dir_all(&dir);
+            let _ = std::fs::remove_dir_all(&ref_dir);
         }
     }
     bar.finish_and_clear();
