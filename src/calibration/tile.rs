@@ -98,10 +98,7 @@ impl Tile {
     /// Layer coordinates -> tile-local coordinates on an ideal display (no warp).
     pub fn layer_to_ideal(&self, p: DVec2) -> DVec2 {
         let m = self.layer_magnification();
-        self.oriented_to_ideal(
-            DVec2::new(p.x * m[0], p.y * m[1]),
-            self.full_layer_size(),
-        )
+        self.oriented_to_ideal(DVec2::new(p.x * m[0], p.y * m[1]), self.full_layer_size())
     }
 
     /// The flips and quarter turns of a layer of size `wh`: its coordinates

@@ -276,7 +276,12 @@ pub fn load_eye(dir: &Path, cal: &Calibration, eye: usize) -> Result<EyeStack> {
 }
 
 /// [`load_eye`] onto a given grid (another render's, to compare on one grid).
-pub fn load_eye_on(dir: &Path, cal: &Calibration, eye: usize, grid: AngularGrid) -> Result<EyeStack> {
+pub fn load_eye_on(
+    dir: &Path,
+    cal: &Calibration,
+    eye: usize,
+    grid: AngularGrid,
+) -> Result<EyeStack> {
     let mut planes = Vec::new();
     for (pi, p) in cal.planes.iter().enumerate() {
         let path = dir

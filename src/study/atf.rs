@@ -6,18 +6,16 @@
 //!   filter's weights for a sinusoid at each of the scene's depths
 //!   (`crate::sim::otf::apparent_focus_in`, geometric optics), as
 //!   `dioptra simulate atf` computes it;
-//! - **measured** (any filter, `builtin:grating` scenes): the render's own
-//!   layers through the simulator's eye (frequency engine, luminance), the
-//!   grating's contrast on the retina (√2 · standard deviation / mean over
-//!   the middle of the grating, phase-free) at accommodation states scanned
-//!   every 0.05 D and refined by golden section to 0.002 D. This is the one
-//!   that sees what the decomposition did to the layers.
+//! - **measured** (any filter, `builtin:grating` scenes): the grating's
+//!   amplitude in each of the render's own layers (on the simulator's eye
+//!   grid) as that plane's weight, then the same peak search
+//!   ([`measured_apparent_d`]). This is the one that sees what the
+//!   decomposition did to the layers.
 
 use crate::calibration::Calibration;
 use crate::optics::{FilterKind, PlaneStack};
 use crate::sim::otf::{apparent_focus_in, search_range, Eye, WeightedPlanes};
 use crate::sim::retina::{load_eye, EyeStack};
-use crate::sim::spectral::{max_blur_px, plan_for, Channels, SpectralEye};
 use anyhow::Result;
 use std::path::Path;
 
@@ -94,14 +92,16 @@ pub fn analytic_worst(
 }
 
 /// The middle of the grating on `stack`'s grid: the pixels whose visual
-/// line meets the grating's plane within all but `margin_deg` of its edges.
+/// line meets the grating's plane within all but `margin_deg` of its edges,
+/// with the grating's azimuth there (degrees, seen from the head centre,
+/// as `crate::scene::builtin::Grating::radiance` takes it).
 fn window(
     stack: &EyeStack,
     cal: &Calibration,
     eye: usize,
     g: &GratingTarget,
     margin_deg: f64,
-) -> Vec<usize> {
+) -> Vec<(usize, f64)> {
     let grid = stack.grid;
     let e = cal.eyes[eye].nodal_point;
     let dist = 1.0 / g.diopters;
@@ -122,31 +122,23 @@ fn window(
             // The point on z = -dist along the line (d.z = -1).
             let p = e + d * (dist + e.z);
             if p.x.abs() < half_w && p.y.abs() < half_h {
-                px.push(j * grid.width + i);
+                px.push((j * grid.width + i, (p.x / dist).atan().to_degrees()));
             }
         }
     }
     px
 }
 
-/// √2 · standard deviation / mean of `img` over `px`.
-fn contrast(img: &[f32], px: &[usize]) -> f64 {
-    let n = px.len().max(1) as f64;
-    let mean = px.iter().map(|&i| img[i] as f64).sum::<f64>() / n;
-    let var = px
-        .iter()
-        .map(|&i| (img[i] as f64 - mean).powi(2))
-        .sum::<f64>()
-        / n;
-    if mean > 0.0 {
-        (2.0 * var).sqrt() / mean
-    } else {
-        0.0
-    }
-}
-
 /// The measured apparent distance (D) of the grating in render `dir` for
-/// `eye`: see the module doc.
+/// `eye`. Each plane's layer, on the eye's grid, is projected onto the
+/// grating's sinusoid over the middle of the grating (its complex amplitude
+/// in the grating's own phase); the amplitudes, taken along their sum's
+/// phase, are the planes' measured weights, and the apparent distance is
+/// the peak of |OTF_sum| with those weights (continuous geometric defocus
+/// OTF, as [`analytic_apparent_d`]). So a linear filter's render gives back
+/// its analytic ATF, and a decomposition's layers their own. Measuring the
+/// peak on simulated retinal images instead would be limited by the grid:
+/// a blur within one grid pixel is no blur on it (`crate::sim::frequency`).
 pub fn measured_apparent_d(
     dir: &Path,
     cal: &Calibration,
@@ -155,24 +147,7 @@ pub fn measured_apparent_d(
     g: &GratingTarget,
 ) -> Result<f64> {
     let stack = load_eye(dir, cal, eye)?;
-    let planes_d: Vec<f64> = stack.planes.iter().map(|p| p.diopters).collect();
-    let lo = planes_d
-        .iter()
-        .chain([&g.diopters])
-        .cloned()
-        .fold(f64::INFINITY, f64::min);
-    let hi = planes_d
-        .iter()
-        .chain([&g.diopters])
-        .cloned()
-        .fold(f64::NEG_INFINITY, f64::max);
-    let (lo, hi) = ((lo - 0.5).max(0.0), hi + 0.5);
-    let pupil_m = pupil_mm * 1e-3;
-    let grid = stack.grid;
-    let plan = plan_for(&grid, max_blur_px(&grid, pupil_m, &planes_d, &[lo, hi]));
-    // Margin: the largest blur's radius, and half a degree.
-    let blur_deg = crate::sim::retina::blur_arcmin(pupil_m, hi - lo) / 60.0;
-    let px = window(&stack, cal, eye, g, 0.5 + blur_deg / 2.0);
+    let px = window(&stack, cal, eye, g, 0.5);
     anyhow::ensure!(
         px.len() >= 64,
         "the grating at {:.3} D covers only {} pixels of the {} eye's grid",
@@ -180,35 +155,38 @@ pub fn measured_apparent_d(
         px.len(),
         stack.eye
     );
-    let spectral = SpectralEye::new(&stack, plan, Channels::Luminance, None);
-    let at = |a: f64| contrast(&spectral.retinal(pupil_m, a).0[0], &px);
-    let steps = ((hi - lo) / 0.05).ceil() as usize;
-    let (mut best_a, mut best_c) = (lo, f64::NEG_INFINITY);
-    for k in 0..=steps {
-        let a = lo + (hi - lo) * k as f64 / steps as f64;
-        let c = at(a);
-        if c > best_c {
-            (best_a, best_c) = (a, c);
-        }
-    }
-    // Golden section on [best - step, best + step].
-    let step = (hi - lo) / steps as f64;
-    let (mut a, mut b) = ((best_a - step).max(lo), (best_a + step).min(hi));
-    let r = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut x1, mut x2) = (b - r * (b - a), a + r * (b - a));
-    let (mut f1, mut f2) = (at(x1), at(x2));
-    while b - a > 0.002 {
-        if f1 >= f2 {
-            b = x2;
-            (x2, f2) = (x1, f1);
-            x1 = b - r * (b - a);
-            f1 = at(x1);
-        } else {
-            a = x1;
-            (x1, f1) = (x2, f2);
-            x2 = a + r * (b - a);
-            f2 = at(x2);
-        }
-    }
-    Ok(0.5 * (a + b))
+    let w = 2.0 * std::f64::consts::PI * g.cpd;
+    let amplitudes: Vec<(f64, f64)> = stack
+        .planes
+        .iter()
+        .map(|p| {
+            let y = crate::sim::stack::luminance(&p.image);
+            let (mut re, mut im) = (0.0, 0.0);
+            for &(i, deg) in &px {
+                re += y[i] * (w * deg).cos();
+                im -= y[i] * (w * deg).sin();
+            }
+            let n = px.len() as f64;
+            (2.0 * re / n, 2.0 * im / n)
+        })
+        .collect();
+    let (sr, si) = amplitudes
+        .iter()
+        .fold((0.0, 0.0), |a, c| (a.0 + c.0, a.1 + c.1));
+    let norm = (sr * sr + si * si).sqrt();
+    anyhow::ensure!(
+        norm > 1e-9,
+        "the grating at {:.3} D has no contrast in the {} eye's layers",
+        g.diopters,
+        stack.eye
+    );
+    let planes = WeightedPlanes {
+        diopters: stack.planes.iter().map(|p| p.diopters).collect(),
+        weights: amplitudes
+            .iter()
+            .map(|&(r, i)| (r * sr + i * si) / norm)
+            .collect(),
+    };
+    let (lo, hi) = search_range(&planes, g.diopters);
+    Ok(apparent_focus_in(&Eye::new(pupil_mm, g.cpd), &planes, lo, hi)?.apparent_d)
 }

@@ -507,6 +507,9 @@ mod tests {
             vec![PlaneSet::Calibration, PlaneSet::Even(4)]
         );
         assert_eq!(parse_outputs("10bit").unwrap_err().axis, "outputs");
-        assert_eq!(parse_resolutions("quarter").unwrap_err().axis, "resolutions");
+        assert_eq!(
+            parse_resolutions("quarter").unwrap_err().axis,
+            "resolutions"
+        );
     }
 }

@@ -547,7 +547,9 @@ pub fn run(scenes: &[StudyScene], base: &Calibration, o: &StudyOptions) -> Resul
                 let dir = if cfg == &reference {
                     ref_dir.clone()
                 } else {
-                    scratch.0.join(format!("{si}-{}", cfg.label().replace(' ', "_")))
+                    scratch
+                        .0
+                        .join(format!("{si}-{}", cfg.label().replace(' ', "_")))
                 };
                 write_outputs(&dir, &cal, &scene.scene, &options(cfg), &rendered)?;
                 let against = Reference {
