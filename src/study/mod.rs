@@ -32,7 +32,7 @@ use crate::passes::PresentForm;
 use crate::render::headless::{read_back, write_outputs, Rendered};
 use crate::render::renderer::{FrameTimes, LayerFormat, Placement, RenderOptions, Renderer};
 use crate::scene::Scene;
-use crate::sim::stack::{run_stack_against, StackOptions, StackReport};
+use crate::sim::stack::{run_stack_against, StackOptions};
 use anyhow::{Context, Result};
 use atf::GratingTarget;
 use grid::{Config, StudyFilter};
@@ -183,18 +183,22 @@ impl Drop for Scratch {
     }
 }
 
-/// The scene's depths (D) for the ATF error: the reference's depth slices of
-/// both eyes, without "no surface" (0 D, what the depth PNGs store where
-/// nothing was drawn).
-fn scene_depths(reports: &[StackReport]) -> Vec<f64> {
-    let mut d: Vec<f64> = reports
-        .iter()
-        .flat_map(|r| r.slices_d.iter().copied())
-        .filter(|&d| d >= 0.01)
-        .collect();
+/// The scene's depths (D) for the ATF error, one list for every
+/// configuration of the scene: the depth slices of the reference render
+/// (`dir`, both eyes; `crate::sim::stack::slices`), without "no surface"
+/// (0 D, what the depth PNGs store where nothing was drawn).
+fn scene_depths(dir: &Path, cal: &Calibration) -> Result<Vec<f64>> {
+    let mut d = Vec::new();
+    for eye in 0..EYE_NAMES.len() {
+        let stack = crate::sim::retina::load_eye(dir, cal, eye)?;
+        let r = crate::sim::stack::load_reference(dir, cal, eye, &stack)?;
+        let o = StackOptions::default();
+        d.extend(crate::sim::stack::slices(&r.depth_d, o.max_slices).diopters);
+    }
+    d.retain(|&x| x >= 0.01);
     d.sort_by(|a, b| a.total_cmp(b));
     d.dedup_by(|a, b| (*a - *b).abs() < 1e-6);
-    d
+    Ok(d)
 }
 
 fn machine() -> String {
@@ -230,7 +234,6 @@ fn timing(times: &[FrameTimes]) -> Timing {
 
 /// Everything measured on one render folder.
 struct Scored {
-    reports: Vec<StackReport>,
     eyes: Vec<EyeScores>,
 }
 
@@ -254,7 +257,6 @@ fn score(
         ..StackOptions::default()
     };
     let errors = intensity::intensity_errors(cal, &rendered.layers, &rendered.display);
-    let mut reports = Vec::new();
     let mut eyes = Vec::new();
     for (eye, name) in EYE_NAMES.iter().enumerate() {
         let r = run_stack_against(dir, cal, eye, &so, Some((reference.dir, reference.cal)))?;
@@ -276,9 +278,8 @@ fn score(
             states_d: r.states.iter().map(|s| s.accommodation_d).collect(),
             psnr_db: psnr,
         });
-        reports.push(r);
     }
-    Ok(Scored { reports, eyes })
+    Ok(Scored { eyes })
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -290,15 +291,15 @@ fn row(
     cpu_ms: f64,
     fit_psnr_db: Option<f64>,
     s: &Scored,
+    depths_d: &[f64],
     o: &StudyOptions,
 ) -> Result<Row> {
-    let depths_d = scene_depths(&s.reports);
     let stack = cal.plane_stack();
     let atf_error_d = ATF_CPDS
         .iter()
         .map(|&cpd| match cfg.filter {
             StudyFilter::Optimal(_) => Ok(None),
-            f => atf::analytic_worst(&stack, f.rendered(), o.pupil_mm, cpd, &depths_d)
+            f => atf::analytic_worst(&stack, f.rendered(), o.pupil_mm, cpd, depths_d)
                 .map(|(e, _)| Some(e.abs())),
         })
         .collect::<Result<Vec<_>>>()?;
@@ -331,7 +332,7 @@ fn row(
         ssim_worst: worst(|e| e.ssim_worst),
         fit_psnr_db,
         atf_error_d,
-        depths_d,
+        depths_d: depths_d.to_vec(),
         grating_error_d,
         intensity_rms: s.eyes.iter().map(|e| e.intensity.rms).fold(0.0, f64::max),
         intensity_max: s.eyes.iter().map(|e| e.intensity.max).fold(0.0, f64::max),
@@ -365,6 +366,7 @@ fn optimal_rows(
     t: &Timing,
     scene: &StudyScene,
     reference: &Reference,
+    depths_d: &[f64],
     o: &StudyOptions,
     bar: &ProgressBar,
 ) -> Result<Vec<Row>> {
@@ -460,7 +462,17 @@ fn optimal_rows(
         r.present_layers(&shown.layers)?;
         shown.display = r.read_display()?;
         let s = score(&out, cal, &shown, scene, reference, o)?;
-        rows.push(row(scene, &cfg, cal, t, cpu_ms, Some(fit), &s, o)?);
+        rows.push(row(
+            scene,
+            &cfg,
+            cal,
+            t,
+            cpu_ms,
+            Some(fit),
+            &s,
+            depths_d,
+            o,
+        )?);
         bar.inc(1);
     }
     Ok(rows)
@@ -509,6 +521,8 @@ pub fn run(scenes: &[StudyScene], base: &Calibration, o: &StudyOptions) -> Resul
         });
     let mut rows = Vec::new();
     for (si, scene) in scenes.iter().enumerate() {
+        // From the scene's first reference render.
+        let mut scene_d: Option<Vec<f64>> = None;
         let mut plane_sets: Vec<grid::PlaneSet> = Vec::new();
         for c in &o.grid {
             if !plane_sets.contains(&c.planes) {
@@ -552,20 +566,24 @@ pub fn run(scenes: &[StudyScene], base: &Calibration, o: &StudyOptions) -> Resul
                         .join(format!("{si}-{}", cfg.label().replace(' ', "_")))
                 };
                 write_outputs(&dir, &cal, &scene.scene, &options(cfg), &rendered)?;
+                if scene_d.is_none() {
+                    scene_d = Some(scene_depths(&dir, &cal).with_context(what)?);
+                }
+                let depths = scene_d.as_deref().unwrap_or_default();
                 let against = Reference {
                     dir: &ref_dir,
                     cal: &ref_cal,
                 };
                 if o.grid.contains(cfg) {
                     let s = score(&dir, &cal, &rendered, scene, &against, o).with_context(what)?;
-                    rows.push(row(scene, cfg, &cal, &t, 0.0, None, &s, o)?);
+                    rows.push(row(scene, cfg, &cal, &t, 0.0, None, &s, depths, o)?);
                     bar.inc(1);
                 }
                 if Some(*cfg) == optimal_base {
                     rows.extend(
                         optimal_rows(
                             &dir, &scratch.0, &mut r, &rendered, &cal, cfg, &optimal, &t, scene,
-                            &against, o, &bar,
+                            &against, depths, o, &bar,
                         )
                         .with_context(what)?,
                     );
