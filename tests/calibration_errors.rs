@@ -223,3 +223,52 @@ fn structural_errors() {
         .to_string();
     expect(&e, &["/nonexistent/cal.toml", "cannot read"]);
 }
+
+/// `[timing] present_to_light_ms`: 0 when absent, read as written, and
+/// refused (the error's key naming it) when negative, a second or more, not
+/// a number, or next to an unknown key.
+#[test]
+fn present_to_light_delay() {
+    let text = prototype_text();
+    let load = |name: &str, text: &str| {
+        let dir = std::env::temp_dir().join(format!("dioptra-cal-{}-{name}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join(format!("{name}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let r = Calibration::load(&path);
+        std::fs::remove_dir_all(&dir).ok();
+        r.map_err(|e| (e, path.display().to_string()))
+    };
+    assert_eq!(load("no-timing", &text).unwrap().present_to_light_ms, 0.0);
+    let with = |v: &str| {
+        text.replacen(
+            "dither = true",
+            &format!("dither = true\n\n[timing]\npresent_to_light_ms = {v}"),
+            1,
+        )
+    };
+    assert_eq!(
+        load("timing", &with("4.25")).unwrap().present_to_light_ms,
+        4.25
+    );
+    for (name, v, problem) in [
+        ("timing-negative", "-0.5", "at least 0"),
+        ("timing-second", "1000.0", "under 1000"),
+        ("timing-nan", "nan", "finite"),
+        ("timing-inf", "inf", "finite"),
+        ("timing-string", "\"5\"", ""),
+    ] {
+        let (err, path) = load(name, &with(v)).expect_err(name);
+        assert_eq!(err.file, path, "{err}");
+        assert_eq!(err.key, "timing.present_to_light_ms", "{name}: {err}");
+        assert!(err.problem.contains(problem), "{name}: {err}");
+        assert!(!err.to_string().contains('\n'), "{err}");
+    }
+    let unknown = text.replacen(
+        "dither = true",
+        "dither = true\n\n[timing]\npresent_to_light = 4",
+        1,
+    );
+    let (err, _) = load("timing-unknown", &unknown).expect_err("unknown key");
+    assert!(err.to_string().contains("present_to_light"), "{err}");
+}

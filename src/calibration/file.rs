@@ -12,6 +12,8 @@ pub struct CalibrationFile {
     pub eyes: EyesFile,
     #[serde(default)]
     pub intensity: IntensityFile,
+    #[serde(default)]
+    pub timing: TimingFile,
     pub planes: Vec<PlaneFile>,
     pub tiles: Vec<TileFile>,
 }
@@ -39,6 +41,13 @@ pub struct EyesFile {
 #[serde(deny_unknown_fields)]
 pub struct IntensityFile {
     pub dither: Option<bool>,
+}
+
+#[derive(Debug, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TimingFile {
+    /// Delay from presentation to light (panel response, measured), ms.
+    pub present_to_light_ms: Option<f64>,
 }
 
 #[derive(Debug, Deserialize)]

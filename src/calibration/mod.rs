@@ -37,6 +37,9 @@ pub const MAX_PLANES: usize = 32;
 /// the calibration in src/render/device_limits.rs.)
 pub const MAX_MONITOR_PX: u32 = i32::MAX as u32;
 
+/// `[timing] present_to_light_ms` must be under this (ms).
+pub const MAX_PRESENT_TO_LIGHT_MS: f64 = 1000.0;
+
 #[derive(Clone, Debug, PartialEq)]
 pub struct Monitor {
     pub width_px: u32,
@@ -91,6 +94,9 @@ pub struct Calibration {
     /// The `[[tiles]]` entry each of `tiles` came from, for messages.
     pub tile_file_index: Vec<usize>,
     pub dither: bool,
+    /// Delay from presentation to light (`[timing] present_to_light_ms`):
+    /// the panel's response, measured; added to the onsets `dioptra run` logs.
+    pub present_to_light_ms: f64,
     /// Problems that do not stop the display working.
     pub warnings: Vec<String>,
 }
@@ -384,6 +390,17 @@ impl Builder<'_> {
             planes.push(plane);
         }
 
+        // A panel's response is milliseconds; a second or more is a mistake.
+        let present_to_light_ms = match f.timing.present_to_light_ms {
+            None => 0.0,
+            Some(v) if (0.0..MAX_PRESENT_TO_LIGHT_MS).contains(&v) => v,
+            Some(v) => {
+                return Err(self.err(
+                    "timing.present_to_light_ms",
+                    format!("must be at least 0 and under {MAX_PRESENT_TO_LIGHT_MS} ms, got {v}"),
+                ))
+            }
+        };
         let (tiles, tile_file_index) = self.tiles(&f.tiles, &planes, &monitor)?.into_iter().unzip();
         let mut cal = Calibration {
             origin: self.origin.to_string(),
@@ -395,6 +412,7 @@ impl Builder<'_> {
             tiles,
             tile_file_index,
             dither: f.intensity.dither.unwrap_or(true),
+            present_to_light_ms,
             warnings: Vec::new(),
         };
         // Every view must be a proper frustum (the eye in front of its plane).

@@ -117,6 +117,11 @@ pub fn summary(cal: &Calibration) -> String {
             "off"
         }
     );
+    let _ = writeln!(
+        s,
+        "present to light: {} ms (added to logged onsets)",
+        cal.present_to_light_ms
+    );
     for w in &cal.warnings {
         let _ = writeln!(s, "warning: {w}");
     }
