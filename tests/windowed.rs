@@ -106,6 +106,7 @@ fn presents_frames_with_fifo_and_no_validation_error() {
     let path = temp("paced");
     let s = stats(
         &w.run(&[
+            "--skip-sync-test",
             "--calibration",
             &laptop(),
             "--frames",
@@ -117,6 +118,8 @@ fn presents_frames_with_fifo_and_no_validation_error() {
     );
     assert_eq!(s["frames"], 60);
     assert_eq!(s["per_frame"].as_array().unwrap().len(), 60);
+    assert_eq!(s["sync_test"]["skipped"], true);
+    assert_eq!(s["sync_test"]["tries"].as_array().unwrap().len(), 0);
     let first = s["per_frame"][0]["submit_ns"].as_f64().unwrap();
     let last = s["per_frame"][59]["submit_ns"].as_f64().unwrap();
     let per_frame_ms = (last - first) / 59.0 / 1e6;
@@ -162,6 +165,7 @@ fn paced_cadence_matches_the_compositor() {
     let paced = temp("cadence-paced");
     let f = stats(
         &w.run(&[
+            "--skip-sync-test",
             "--calibration",
             &laptop(),
             "--unpaced",
@@ -174,6 +178,7 @@ fn paced_cadence_matches_the_compositor() {
     );
     let p = stats(
         &w.run(&[
+            "--skip-sync-test",
             "--calibration",
             &laptop(),
             "--frames",
@@ -241,6 +246,7 @@ fn injected_stalls_are_counted_exactly() {
         tries += 1;
         let s = stats(
             &w.run(&[
+                "--skip-sync-test",
                 "--calibration",
                 &laptop(),
                 "--frames",
@@ -293,6 +299,7 @@ fn survives_a_resize_storm() {
     let path = temp("resize");
     let s = stats(
         &w.run(&[
+            "--skip-sync-test",
             "--calibration",
             &laptop(),
             "--windowed",
@@ -328,6 +335,7 @@ fn sequential_mode_writes_a_sync_line_per_frame() {
     let _ = std::fs::remove_file(&sync);
     let s = stats(
         &w.run(&[
+            "--skip-sync-test",
             "--calibration",
             &laptop(),
             "--sequential",
@@ -382,9 +390,13 @@ fn a_compositor_that_dies_ends_the_run_with_one_line() {
     let mut w = Weston::start_sized("dies", [320, 200]);
     let path = temp("dies");
     let _ = std::fs::remove_file(&path);
+    let onsets =
+        std::env::temp_dir().join(format!("dioptra-onsets-{}-dies.csv", std::process::id()));
     let child = Command::new(env!("CARGO_BIN_EXE_dioptra"))
-        .args(["run", "--calibration", &laptop(), "--frames", "100000"])
+        .args(["run", "--skip-sync-test", "--calibration", &laptop()])
+        .args(["--frames", "100000"])
         .args(["--stats", path.to_str().unwrap()])
+        .args(["--onsets", onsets.to_str().unwrap()])
         .env("XDG_RUNTIME_DIR", &w.runtime)
         .env("WAYLAND_DISPLAY", &w.socket)
         .env_remove("DISPLAY")
@@ -415,5 +427,295 @@ fn a_compositor_that_dies_ends_the_run_with_one_line() {
     let frames = s["frames"].as_u64().unwrap();
     assert!(frames > 0 && frames < 100_000, "{frames} frames");
     assert_eq!(s["per_frame"].as_array().unwrap().len() as u64, frames);
+    // The onset log, flushed row by row, has every frame up to the end.
+    let rows = std::fs::read_to_string(&onsets).unwrap().lines().count() as u64 - 1;
+    assert_eq!(rows, frames);
     std::fs::remove_file(&path).ok();
+    std::fs::remove_file(&onsets).ok();
+}
+
+/// The compositor's own period (ms): the median interval between frames it
+/// reports shown when they come as fast as FIFO takes them (`--unpaced`,
+/// no sync test), the reference the sync test's figures are checked against.
+fn compositor_period_ms(w: &Weston, name: &str) -> f64 {
+    let path = temp(name);
+    let s = stats(
+        &w.run(&[
+            "--skip-sync-test",
+            "--calibration",
+            &laptop(),
+            "--unpaced",
+            "--frames",
+            "80",
+            "--stats",
+            path.to_str().unwrap(),
+        ]),
+        &path,
+    );
+    std::fs::remove_file(&path).ok();
+    median(shown_intervals(&s)[10..].to_vec())
+}
+
+/// tests/data/tiny.toml with its refresh set to `hz` and `extra` appended,
+/// written to a temporary file.
+fn tiny_with(name: &str, hz: f64, extra: &str) -> PathBuf {
+    let text = std::fs::read_to_string(laptop()).unwrap();
+    assert!(text.contains("refresh_hz = 60.0"));
+    let text = text.replacen("refresh_hz = 60.0", &format!("refresh_hz = {hz}"), 1) + extra;
+    let path = std::env::temp_dir().join(format!("dioptra-cal-{}-{name}.toml", std::process::id()));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// The tolerances the sync tests pass. Weston's headless output is a timer
+/// loop on a machine shared with other builds, not a display's crystal: its
+/// valid intervals scatter by 0.2 to 1.3 ms SD per 50 and their mean runs up
+/// to 2.5 % over the median (late repaints; BENCHMARKS.md "Start-up sync
+/// test"), so the defaults (0.2 ms, 1 %) would test the machine's load, not
+/// the sync test. The refusals are tested on figures far from these.
+const WESTON_SD_MS: &str = "3.0";
+const WESTON_PERIOD_PCT: &str = "5";
+
+fn sync_run(w: &Weston, cal: &str, stats: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["--calibration", cal, "--frames", "30"];
+    args.extend(["--stats", stats.to_str().unwrap()]);
+    args.extend(["--sync-tolerance-ms", WESTON_SD_MS]);
+    args.extend(["--sync-period-tolerance-pct", WESTON_PERIOD_PCT]);
+    args.extend(extra);
+    w.run(&args)
+}
+
+/// The start-up sync test under Weston: with the calibration's refresh set to
+/// the compositor's own, it passes, and its figures are the display's: at
+/// least 50 valid intervals, SD within the tolerance, and a period within
+/// the tolerance of the compositor's (measured independently, above) and of
+/// the run's own period estimate.
+#[test]
+fn the_sync_test_passes_under_weston() {
+    let w = Weston::start_sized("sync-pass", [320, 200]);
+    let period = compositor_period_ms(&w, "sync-pass-ref");
+    let cal = tiny_with("sync-pass", 1e3 / period, "");
+    let path = temp("sync-pass");
+    let s = stats(&sync_run(&w, cal.to_str().unwrap(), &path, &[]), &path);
+    let t = &s["sync_test"];
+    eprintln!("compositor {period:.3} ms; sync test {t}");
+    assert_eq!(t["skipped"], false);
+    assert_eq!(t["passed"], true);
+    assert_eq!(t["source"], "presentation_time");
+    let tries = t["tries"].as_array().unwrap();
+    assert!((1..=3).contains(&tries.len()));
+    let last = tries.last().unwrap();
+    assert!(last["problem"].is_null(), "{last}");
+    assert!(last["intervals"].as_u64().unwrap() >= 50, "{last}");
+    assert!(last["sd_ms"].as_f64().unwrap() <= 3.0, "{last}");
+    let measured = last["period_ms"].as_f64().unwrap();
+    assert!(
+        (measured / period - 1.0).abs() <= 0.05,
+        "{measured} vs {period}"
+    );
+    let estimate = s["refresh_period_ms"].as_f64().unwrap();
+    assert!(
+        (estimate / period - 1.0).abs() <= 0.05,
+        "{estimate} vs {period}"
+    );
+    assert_eq!(s["frames"], 30);
+    std::fs::remove_file(&path).ok();
+    std::fs::remove_file(&cal).ok();
+}
+
+/// The statistics of a refused run: the sync test failed after three tries,
+/// no frame run; the one-line error names the problem of each try.
+fn refused(o: &Output, path: &Path) -> (Vec<serde_json::Value>, String) {
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(!o.status.success(), "the sync test passed: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    assert!(err.starts_with("error: sync test failed"), "{err}");
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+    assert_eq!(s["sync_test"]["passed"], false, "{s}");
+    assert_eq!(s["complete"], false);
+    assert_eq!(s["frames"], 0);
+    let tries = s["sync_test"]["tries"].as_array().unwrap().clone();
+    assert_eq!(tries.len(), 3, "{s}");
+    for t in &tries {
+        assert!(err.contains(t["problem"].as_str().unwrap()), "{err}");
+    }
+    (tries, err)
+}
+
+/// The sync test refuses to run, with the figures, when: a stall injected
+/// into every try (4 s before the 20th present) leaves fewer than 50 valid
+/// intervals within 5 s; the intervals scatter more than the tolerance
+/// (1 µs: no compositor keeps that); the calibration's refresh is not the
+/// display's (tiny.toml's 60 Hz; Weston's headless output repaints every
+/// 25 ms). A refused run begins no onset log.
+#[test]
+fn the_sync_test_refuses_a_stall_a_scatter_and_a_wrong_refresh() {
+    let w = Weston::start_sized("sync-fail", [320, 200]);
+    let period = compositor_period_ms(&w, "sync-fail-ref");
+    let cal = tiny_with("sync-fail", 1e3 / period, "");
+    let cal = cal.to_str().unwrap();
+    let path = temp("sync-fail");
+    let onsets =
+        std::env::temp_dir().join(format!("dioptra-onsets-{}-refused.csv", std::process::id()));
+    let _ = std::fs::remove_file(&onsets);
+    let o = sync_run(
+        &w,
+        cal,
+        &path,
+        &[
+            "--inject-stall",
+            "sync:20:4000",
+            "--onsets",
+            onsets.to_str().unwrap(),
+        ],
+    );
+    let (tries, err) = refused(&o, &path);
+    for t in &tries {
+        let n = t["intervals"].as_u64().unwrap();
+        assert!(n < 50, "{t}");
+        assert!(t["duration_ms"].as_f64().unwrap() >= 4000.0, "{t}");
+        assert!(
+            t["problem"].as_str().unwrap().contains("fewer than 50"),
+            "{t}"
+        );
+        assert!(err.contains(&format!("{n} valid intervals")), "{err}");
+    }
+    assert!(!onsets.exists(), "a refused run began an onset log");
+
+    let o = w.run(&[
+        "--calibration",
+        cal,
+        "--frames",
+        "30",
+        "--stats",
+        path.to_str().unwrap(),
+        "--sync-tolerance-ms",
+        "0.001",
+        "--sync-period-tolerance-pct",
+        WESTON_PERIOD_PCT,
+    ]);
+    let (tries, err) = refused(&o, &path);
+    for t in &tries {
+        let sd = t["sd_ms"].as_f64().unwrap();
+        assert!(sd > 0.001 && t["intervals"].as_u64().unwrap() >= 50, "{t}");
+        assert!(t["problem"].as_str().unwrap().starts_with("SD "), "{t}");
+        assert!(err.contains(&format!("SD {sd:.3} ms")), "{err}");
+    }
+
+    let o = sync_run(&w, &laptop(), &path, &[]);
+    let (tries, err) = refused(&o, &path);
+    for t in &tries {
+        // The display's period, not the calibration's: within the validity
+        // window (±20 %) of the compositor's; far from 16.667 ms.
+        let p = t["period_ms"].as_f64().unwrap();
+        assert!((p / period - 1.0).abs() < 0.2, "{t}");
+        assert!(t["problem"].as_str().unwrap().starts_with("period "), "{t}");
+    }
+    assert!(err.contains("16.667"), "{err}");
+    std::fs::remove_file(&path).ok();
+    std::fs::remove_file(cal).ok();
+}
+
+/// Now on CLOCK_MONOTONIC (ns), as this process sees it.
+fn monotonic_now() -> u64 {
+    dioptra::display::clock::clock_id_now_ns(dioptra::display::clock::CLOCK_MONOTONIC).unwrap()
+}
+
+/// The onset log: one CSV row per frame, the same frames and times as the
+/// statistics (shown times moved to CLOCK_MONOTONIC by the clock's origin,
+/// plus the calibration's present-to-light delay), every onset between this
+/// process's CLOCK_MONOTONIC before and after the run, and taken from the
+/// compositor's feedback. In JSON lines, sequential mode names the plane.
+#[test]
+fn the_onset_log_has_a_row_per_frame_on_clock_monotonic() {
+    let w = Weston::start_sized("onsets", [320, 200]);
+    let cal = tiny_with("onsets", 60.0, "\n[timing]\npresent_to_light_ms = 5.0\n");
+    let path = temp("onsets");
+    let csv = std::env::temp_dir().join(format!("dioptra-onsets-{}.csv", std::process::id()));
+    let before = monotonic_now();
+    let s = stats(
+        &w.run(&[
+            "--skip-sync-test",
+            "--calibration",
+            cal.to_str().unwrap(),
+            "--frames",
+            "40",
+            "--stats",
+            path.to_str().unwrap(),
+            "--onsets",
+            csv.to_str().unwrap(),
+        ]),
+        &path,
+    );
+    let after = monotonic_now();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert!(header.contains(&"onset_monotonic_ns"), "{header:?}");
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let frames = s["per_frame"].as_array().unwrap();
+    assert_eq!(rows.len(), 40);
+    assert_eq!(frames.len(), 40);
+    let origin = s["clock_origin_monotonic_ns"].as_u64().unwrap();
+    let light = 5_000_000u64;
+    for (r, f) in rows.iter().zip(frames) {
+        let u = |name: &str| r[col(name)].parse::<u64>().unwrap();
+        assert_eq!(u("frame"), f["index"].as_u64().unwrap());
+        assert_eq!(u("present_to_light_ns"), light);
+        let onset = u("onset_monotonic_ns");
+        assert_eq!(onset, origin + f["shown_ns"].as_u64().unwrap() + light);
+        assert_eq!(
+            u("intended_onset_monotonic_ns"),
+            origin + f["target_ns"].as_u64().unwrap() + light
+        );
+        assert_eq!(u("missed"), f["missed"].as_u64().unwrap());
+        assert_eq!(u("target_refresh"), f["target_refresh"].as_u64().unwrap());
+        assert!(
+            before < onset && onset < after + light,
+            "{onset} not in {before}..{after}"
+        );
+        let source = r[col("onset_source")];
+        match f["observed"].as_bool().unwrap() {
+            true => assert_eq!(source, "presentation_time"),
+            false => assert_eq!(source, "predicted"),
+        }
+        assert!(r[col("stimulus")] == "builtin:spin");
+        assert!(r[col("plane")].is_empty());
+    }
+
+    let jsonl = std::env::temp_dir().join(format!("dioptra-onsets-{}.jsonl", std::process::id()));
+    let s = stats(
+        &w.run(&[
+            "--skip-sync-test",
+            "--calibration",
+            &laptop(),
+            "--sequential",
+            "--frames",
+            "12",
+            "--stats",
+            path.to_str().unwrap(),
+            "--onsets",
+            jsonl.to_str().unwrap(),
+        ]),
+        &path,
+    );
+    let rows: Vec<serde_json::Value> = std::fs::read_to_string(&jsonl)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 12);
+    for (r, f) in rows.iter().zip(s["per_frame"].as_array().unwrap()) {
+        let plane = ["near", "mid", "far"][f["plane"].as_u64().unwrap() as usize];
+        assert_eq!(r["plane"], plane);
+        assert_eq!(r["present_to_light_ns"], 0);
+        assert_eq!(
+            r["onset_monotonic_ns"].as_u64().unwrap(),
+            s["clock_origin_monotonic_ns"].as_u64().unwrap() + f["shown_ns"].as_u64().unwrap()
+        );
+    }
+    for p in [&path, &csv, &jsonl, &cal] {
+        std::fs::remove_file(p).ok();
+    }
 }

@@ -8,6 +8,7 @@ pub mod render;
 pub mod run;
 pub mod selftest;
 pub mod simulate;
+pub mod timing;
 pub mod weights;
 
 use clap::{Parser, Subcommand};
@@ -48,6 +49,9 @@ pub enum Command {
     /// The optimal decomposition: plane images by least squares on the
     /// retinal images over accommodation states, from a render's layers.
     Decompose(decompose::DecomposeArgs),
+    /// Onsets against light: a photodiode's edges matched to an onset log.
+    #[command(subcommand)]
+    Timing(timing::TimingCommand),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -61,6 +65,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Selftest(a) => selftest::run(&a),
         Command::Simulate(c) => simulate::run(&c),
         Command::Decompose(a) => decompose::run(&a),
+        Command::Timing(c) => timing::run(&c),
     }
 }
 

@@ -2,10 +2,15 @@
 
 use crate::display::clock::{Clock, SystemClock};
 use crate::display::driver::FrameLoop;
+use crate::display::flash::FlashPattern;
+use crate::display::onsets::{OnsetFormat, OnsetLog, OnsetRow, OnsetSource};
+use crate::display::pacer::period_from_intervals;
 use crate::display::pacer::{Feedback, Pacer, PacerConfig};
 use crate::display::presentation_time::PresentationFeedback;
 use crate::display::sequential::sync_line;
+use crate::display::stats::FrameRecord;
 use crate::display::stats::RunStats;
+use crate::display::sync_test::{consecutive_intervals, SyncTestConfig, SyncTestResult};
 use crate::display::window::{monitor_refresh_hz, WindowEvents, WindowPresenter, WindowWanted};
 use crate::gpu::context::{ContextOptions, GpuContext};
 use crate::gpu::surface::{required_extensions, Surface};
@@ -54,8 +59,10 @@ pub struct RunArgs {
     /// Inject a render stall: FRAME:MS sleeps that long in rendering;
     /// FRAME:Np holds the frame until it misses N refreshes (N - 1/2 periods
     /// past its deadline). Repeatable, for testing miss counting.
+    /// `sync:N:MS` sleeps MS before the Nth present of every try of the
+    /// start-up sync test.
     #[arg(long, value_parser = parse_stall)]
-    pub inject_stall: Vec<(u64, Stall)>,
+    pub inject_stall: Vec<InjectedStall>,
     /// Start every frame at once and let FIFO alone hold it back: measures
     /// the display's own cadence.
     #[arg(long)]
@@ -75,6 +82,48 @@ pub struct RunArgs {
     /// Run on a surface that shows fewer bits per channel than the monitor has.
     #[arg(long)]
     pub allow_lower_depth: bool,
+    /// Run without the start-up sync test (the statistics say it was skipped).
+    #[arg(long)]
+    pub skip_sync_test: bool,
+    /// The sync test refuses to run when the refresh intervals' standard
+    /// deviation is over this (ms).
+    #[arg(long, default_value_t = 0.2)]
+    pub sync_tolerance_ms: f64,
+    /// The sync test refuses to run when the measured refresh is more than
+    /// this far from the calibration's (%).
+    #[arg(long, default_value_t = 1.0)]
+    pub sync_period_tolerance_pct: f64,
+    /// One row per frame as soon as it is shown: CSV, or JSON lines (`.jsonl`).
+    #[arg(long)]
+    pub onsets: Option<PathBuf>,
+    /// `flash:K`: a patch white on every K-th frame, black otherwise, for a photodiode.
+    #[arg(long)]
+    pub pattern: Option<String>,
+    /// The flash patch's top-left monitor pixel (default: a corner outside the tiles).
+    #[arg(long, value_parser = parse_xy)]
+    pub flash_at: Option<[u32; 2]>,
+    /// The flash patch's side (px).
+    #[arg(long, default_value_t = crate::display::flash::DEFAULT_SIZE_PX)]
+    pub flash_size: u32,
+}
+
+fn parse_xy(s: &str) -> Result<[u32; 2], String> {
+    let (x, y) = s.split_once(',').ok_or("expected X,Y")?;
+    let p = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("bad pixel '{v}'"))
+    };
+    Ok([p(x)?, p(y)?])
+}
+
+/// An injected stall and where it falls.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum InjectedStall {
+    /// At a frame of the run.
+    Frame(u64, Stall),
+    /// Milliseconds before the Nth present of every try of the sync test.
+    SyncSample(u64, f64),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -83,20 +132,32 @@ pub enum Stall {
     Refreshes(u32),
 }
 
-fn parse_stall(s: &str) -> Result<(u64, Stall), String> {
-    let (f, v) = s.split_once(':').ok_or("expected FRAME:MS or FRAME:Np")?;
+fn parse_stall(s: &str) -> Result<InjectedStall, String> {
+    let (sync, s) = match s.strip_prefix("sync:") {
+        Some(rest) => (true, rest),
+        None => (false, s),
+    };
+    let (f, v) = s
+        .split_once(':')
+        .ok_or("expected FRAME:MS, FRAME:Np or sync:N:MS")?;
     let f = f.parse().map_err(|_| format!("bad frame '{f}'"))?;
     if let Some(n) = v.strip_suffix('p') {
+        if sync {
+            return Err("sync:N:MS takes milliseconds: the sync test has no deadlines".into());
+        }
         let n: u32 = n
             .parse()
             .map_err(|_| format!("bad refresh count '{v}' (a whole number, then p)"))?;
-        return Ok((f, Stall::Refreshes(n)));
+        return Ok(InjectedStall::Frame(f, Stall::Refreshes(n)));
     }
     let ms: f64 = v.parse().map_err(|_| format!("bad milliseconds '{v}'"))?;
     if !(ms.is_finite() && ms >= 0.0) {
         return Err(format!("bad milliseconds '{v}'"));
     }
-    Ok((f, Stall::Ms(ms)))
+    Ok(match sync {
+        true => InjectedStall::SyncSample(f, ms),
+        false => InjectedStall::Frame(f, Stall::Ms(ms)),
+    })
 }
 
 /// What to do when no compositor answers. winit's message carries the
@@ -128,6 +189,22 @@ pub fn run(a: &RunArgs) -> Result<()> {
     if let Some(p) = &a.stats {
         crate::render::output::check_file_writable(p).context("--stats")?;
     }
+    if let Some(p) = &a.onsets {
+        OnsetFormat::of(p)?;
+        crate::render::output::check_file_writable(p).context("--onsets")?;
+    }
+    if !(a.sync_period_tolerance_pct.is_finite() && a.sync_period_tolerance_pct > 0.0) {
+        bail!(
+            "--sync-period-tolerance-pct: must be > 0, got {}",
+            a.sync_period_tolerance_pct
+        );
+    }
+    if !(a.sync_tolerance_ms.is_finite() && a.sync_tolerance_ms > 0.0) {
+        bail!(
+            "--sync-tolerance-ms: must be > 0, got {}",
+            a.sync_tolerance_ms
+        );
+    }
     let mut sync: Option<Box<dyn Write>> = match &a.sync_out {
         None => None,
         Some(p) if p.as_os_str() == "-" => Some(Box::new(std::io::stdout())),
@@ -141,6 +218,20 @@ pub fn run(a: &RunArgs) -> Result<()> {
     };
     let cal = super::load_calibration(a.calibration.as_ref())?;
     let scene = crate::scene::load_scene(&a.scene)?;
+    let flash = match &a.pattern {
+        None => None,
+        Some(p) => {
+            let every = crate::display::flash::parse_pattern(p)?;
+            let patch = crate::display::flash::place(&cal, a.flash_at, a.flash_size)?;
+            if crate::display::flash::covers_a_tile(&cal, &patch) {
+                eprintln!(
+                    "warning: the flash patch at {:?} covers part of a tile",
+                    patch.origin_px
+                );
+            }
+            Some(FlashPattern { every, patch })
+        }
+    };
     if let Some(hz) = a.refresh_hz {
         if !(hz.is_finite() && hz > 0.0) {
             bail!("--refresh-hz: must be > 0, got {hz}");
@@ -220,7 +311,10 @@ pub fn run(a: &RunArgs) -> Result<()> {
             present: a.present,
             frames_in_flight: a.frames_in_flight as usize,
         };
-        let renderer = Renderer::new(&ctx.device, &cal, &scene, options)?;
+        let mut renderer = Renderer::new(&ctx.device, &cal, &scene, options)?;
+        if let Some(f) = &flash {
+            renderer.set_flash(f.patch.origin_px, f.patch.size_px)?;
+        }
         let size = events.size.map(|s| [s.width, s.height]).unwrap_or([1, 1]);
         let feedback = PresentationFeedback::new(window.as_ref())?;
         let feedback_kind = if feedback.is_some() {
@@ -229,19 +323,26 @@ pub fn run(a: &RunArgs) -> Result<()> {
             Feedback::Cadence
         };
         let mut presenter = WindowPresenter::new(renderer, surface, size, &clock, feedback)?;
-        for &(f, stall) in &a.inject_stall {
+        presenter.flash = flash;
+        let mut sync_stall = None;
+        for &stall in &a.inject_stall {
             match stall {
-                Stall::Ms(ms) => presenter.stalls.insert(f, ms).map(|_| ()),
-                Stall::Refreshes(n) => presenter.late_by_refreshes.insert(f, n).map(|_| ()),
-            };
+                InjectedStall::Frame(f, Stall::Ms(ms)) => {
+                    presenter.stalls.insert(f, ms);
+                }
+                InjectedStall::Frame(f, Stall::Refreshes(n)) => {
+                    presenter.late_by_refreshes.insert(f, n);
+                }
+                InjectedStall::SyncSample(n, ms) => sync_stall = Some((n, ms)),
+            }
         }
-        // Measure the display's period first (a scene slower than a refresh
-        // would only ever show multiples of it).
-        let measured = presenter.measure_refresh(24)?;
-        let mut pacer = Pacer::new(match measured {
-            Some(p) => PacerConfig::measured(p as u64),
-            None => PacerConfig::new((1e9 / nominal_hz) as u64),
-        });
+        let mut sync_cfg = SyncTestConfig::new(a.sync_tolerance_ms, 1e3 / cal.monitor.refresh_hz);
+        sync_cfg.period_tolerance = a.sync_period_tolerance_pct / 100.0;
+        let mut sync_result = SyncTestResult::skipped(&sync_cfg);
+        let mut measured = None;
+        let mut pacer = Pacer::new(PacerConfig::new((1e9 / nominal_hz) as u64));
+        let present_to_light_ns = (cal.present_to_light_ms * 1e6).round() as u64;
+        let mut onsets: Option<OnsetLog> = None;
         let planes = a.sequential.then_some(cal.planes.len());
         let mut records = Vec::new();
         let mut frame_loop = FrameLoop::default();
@@ -253,6 +354,34 @@ pub fn run(a: &RunArgs) -> Result<()> {
         // fence wait of a frame, which all return errors that reach here
         // (lavapipe cannot be made to lose its device or surface on demand).
         let outcome = (|| -> Result<()> {
+            // Measure the display's period first (a scene slower than a
+            // refresh would only ever show multiples of it): the sync test,
+            // which refuses a refresh too irregular or off the calibration's.
+            if a.skip_sync_test {
+                measured = presenter.measure_refresh(24)?;
+            } else {
+                let source = match feedback_kind {
+                    Feedback::PresentationTime => "presentation_time",
+                    _ => "present_return",
+                };
+                let mut last = Vec::new();
+                sync_result = SyncTestResult::run(&sync_cfg, source, |t| {
+                    let (samples, took) = presenter.sync_try(t, &sync_cfg, sync_stall)?;
+                    last = consecutive_intervals(&samples);
+                    anyhow::Ok((last.clone(), took))
+                })?;
+                if !sync_result.passed {
+                    bail!(sync_result.refusal());
+                }
+                measured = period_from_intervals(&last);
+            }
+            if let Some(p) = measured {
+                pacer = Pacer::new(PacerConfig::measured(p as u64));
+            }
+            // Created once the run is sure to start: a refused run leaves no log.
+            if let Some(p) = &a.onsets {
+                onsets = Some(OnsetLog::create(p)?);
+            }
             while a.frames.is_none_or(|n| (records.len() as u64) < n) {
                 event_loop.pump_app_events(Some(Duration::ZERO), &mut events);
                 if events.close {
@@ -314,6 +443,18 @@ pub fn run(a: &RunArgs) -> Result<()> {
                             missed + rec.missed as u64
                         );
                     }
+                    if let Some(log) = onsets.as_mut() {
+                        let mut row = onset_row(
+                            &rec,
+                            &clock,
+                            &a.scene,
+                            feedback_kind,
+                            present_to_light_ns,
+                            &cal,
+                        );
+                        row.flash = flash.map(|f| f.white(rec.index));
+                        log.write(&row)?;
+                    }
                     records.push(rec);
                 }
             }
@@ -342,6 +483,9 @@ pub fn run(a: &RunArgs) -> Result<()> {
             json["nominal_refresh_hz"] = nominal_hz.into();
             json["measured_refresh_ms"] = measured.map(|p| p / 1e6).into();
             json["swapchains"] = presenter.recreated.into();
+            json["sync_test"] = serde_json::to_value(&sync_result)?;
+            // The per-frame times are on a clock whose 0 is here on CLOCK_MONOTONIC.
+            json["clock_origin_monotonic_ns"] = clock.origin_monotonic_ns().into();
             json["swapchain_images"] = presenter.image_count().into();
             json["per_frame"] = serde_json::to_value(&records)?;
             let tmp = path.with_extension("json.partial");
@@ -356,4 +500,32 @@ pub fn run(a: &RunArgs) -> Result<()> {
     let _ = clock.now_ns();
     drop(records);
     ctx.check_validation()
+}
+
+/// A frame's row of the onset log, on CLOCK_MONOTONIC, light included.
+fn onset_row(
+    rec: &FrameRecord,
+    clock: &SystemClock,
+    stimulus: &str,
+    feedback: Feedback,
+    present_to_light_ns: u64,
+    cal: &crate::calibration::Calibration,
+) -> OnsetRow {
+    let source = match (rec.observed, feedback) {
+        (false, _) => OnsetSource::Predicted,
+        (true, Feedback::PresentationTime) => OnsetSource::PresentationTime,
+        (true, _) => OnsetSource::PresentReturn,
+    };
+    OnsetRow {
+        frame: rec.index,
+        stimulus: stimulus.to_string(),
+        target_refresh: rec.target_refresh,
+        intended_onset_monotonic_ns: clock.monotonic_ns(rec.target_ns) + present_to_light_ns,
+        onset_monotonic_ns: clock.monotonic_ns(rec.shown_ns) + present_to_light_ns,
+        onset_source: source,
+        missed: rec.missed,
+        plane: rec.plane.map(|p| cal.planes[p].name.clone()),
+        flash: None,
+        present_to_light_ns,
+    }
 }

@@ -1,6 +1,6 @@
 //! The pacer's clock, behind a trait so tests can drive it with simulated time.
 
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
 /// Nanoseconds on one monotonic clock.
 pub trait Clock {
@@ -8,16 +8,30 @@ pub trait Clock {
     fn sleep_until_ns(&self, t: u64);
 }
 
-/// CLOCK_MONOTONIC through `Instant`, from the moment it was made.
+/// CLOCK_MONOTONIC, counted from the moment it was made (so the onset log
+/// can give each time on CLOCK_MONOTONIC itself: `monotonic_ns`).
 pub struct SystemClock {
-    start: Instant,
+    origin_ns: u64,
 }
+
+/// The clock id of CLOCK_MONOTONIC.
+pub const CLOCK_MONOTONIC: u32 = libc::CLOCK_MONOTONIC as u32;
 
 impl SystemClock {
     pub fn new() -> Self {
         SystemClock {
-            start: Instant::now(),
+            origin_ns: clock_id_now_ns(CLOCK_MONOTONIC).expect("CLOCK_MONOTONIC"),
         }
+    }
+
+    /// Time `t` of this clock on CLOCK_MONOTONIC (ns).
+    pub fn monotonic_ns(&self, t: u64) -> u64 {
+        self.origin_ns + t
+    }
+
+    /// Where this clock's 0 is on CLOCK_MONOTONIC (ns).
+    pub fn origin_monotonic_ns(&self) -> u64 {
+        self.origin_ns
     }
 }
 
@@ -29,7 +43,9 @@ impl Default for SystemClock {
 
 impl Clock for SystemClock {
     fn now_ns(&self) -> u64 {
-        self.start.elapsed().as_nanos() as u64
+        clock_id_now_ns(CLOCK_MONOTONIC)
+            .expect("CLOCK_MONOTONIC")
+            .saturating_sub(self.origin_ns)
     }
 
     fn sleep_until_ns(&self, t: u64) {

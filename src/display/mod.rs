@@ -3,9 +3,13 @@
 
 pub mod clock;
 pub mod driver;
+pub mod flash;
 pub mod keys;
+pub mod onsets;
 pub mod pacer;
+pub mod photodiode;
 pub mod presentation_time;
 pub mod sequential;
 pub mod stats;
+pub mod sync_test;
 pub mod window;

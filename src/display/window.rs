@@ -145,6 +145,8 @@ pub struct WindowPresenter<'a> {
     pub late_by_refreshes: BTreeMap<u64, u32>,
     /// The period the pacer estimates, for `late_by_refreshes`.
     pub period_ns: f64,
+    /// `--pattern flash:K`: which frames light the patch (the renderer has it).
+    pub flash: Option<super::flash::FlashPattern>,
     /// The compositor's word on when each frame was shown, where it gives it.
     feedback: Option<PresentationFeedback>,
     device: Arc<Device>,
@@ -176,6 +178,7 @@ impl<'a> WindowPresenter<'a> {
             stalls: BTreeMap::new(),
             late_by_refreshes: BTreeMap::new(),
             period_ns: 0.0,
+            flash: None,
             feedback,
             device,
         };
@@ -306,6 +309,73 @@ impl<'a> WindowPresenter<'a> {
         Ok(super::pacer::period_from_intervals(&intervals))
     }
 
+    /// One try of the start-up sync test (`sync_test.rs`): shows the
+    /// rendered image again as fast as FIFO takes it until enough valid
+    /// intervals are known (`sync_test::enough`) or `cfg.try_ns` has passed. Returns when each
+    /// frame was shown, numbered within the try, and how long the try took.
+    /// Without present feedback (X11) a frame counts as shown when the
+    /// present after it returns having waited, as FIFO makes it. `stall_at`
+    /// (frame, ms) sleeps before that frame's present, for tests.
+    pub fn sync_try(
+        &mut self,
+        try_no: u32,
+        cfg: &super::sync_test::SyncTestConfig,
+        stall_at: Option<(u64, f64)>,
+    ) -> Result<(Vec<super::sync_test::Sample>, u64)> {
+        use super::sync_test::{enough, Sample};
+        if try_no == 0 {
+            self.renderer.frame_for(None, Some(0.0))?;
+        }
+        // Each try its own range of indices, apart from the frame loop's.
+        let base = MEASURE_BASE + ((try_no as u64 + 1) << 32);
+        let in_try = |i: u64| i >= base && i < base + (1 << 32);
+        let start = self.clock.now_ns();
+        let mut samples: Vec<Sample> = Vec::new();
+        let mut i = 0u64;
+        while self.clock.now_ns() - start < cfg.try_ns && !enough(cfg, &samples) {
+            self.prepare()?;
+            let frame = self.prepared.take().context("no frame prepared")?;
+            self.submit(&frame, None)?;
+            if let Some((_, ms)) = stall_at.filter(|s| s.0 == i) {
+                std::thread::sleep(std::time::Duration::from_secs_f64(ms / 1e3));
+            }
+            let image = self.acquired.take().context("no image acquired")?;
+            if let Some(fb) = self.feedback.as_mut() {
+                fb.request(base + i);
+            }
+            let before = self.clock.now_ns();
+            let ok = self
+                .swapchain
+                .as_ref()
+                .context("no swapchain")?
+                .present(image)?;
+            let now = self.clock.now_ns();
+            if self.feedback.is_some() {
+                samples.extend(
+                    self.poll_shown(now)?
+                        .into_iter()
+                        .filter(|s| in_try(s.index))
+                        .map(|s| Sample {
+                            index: s.index - base,
+                            at_ns: s.at_ns,
+                            observed: s.observed,
+                        }),
+                );
+            } else if i > 0 {
+                samples.push(Sample {
+                    index: i - 1,
+                    at_ns: now,
+                    observed: now - before > 1_000_000,
+                });
+            }
+            if !ok {
+                self.recreate()?;
+            }
+            i += 1;
+        }
+        Ok((samples, self.clock.now_ns() - start))
+    }
+
     /// Records and submits frame `frame` (its passes unless `work` is None)
     /// with the copy into the acquired image, in one submission; no wait.
     fn submit(&mut self, frame: &FrameStart, work: Option<FrameWork>) -> Result<()> {
@@ -362,6 +432,7 @@ impl Presenter for WindowPresenter<'_> {
         let work = FrameWork {
             only_plane: plane,
             time_s: Some(t),
+            flash_white: self.flash.is_some_and(|f| f.white(plan.index)),
         };
         // The copy into the swapchain image is part of the frame's own
         // submission: only vkQueuePresentKHR is left for `present`.

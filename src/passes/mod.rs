@@ -7,6 +7,7 @@ pub mod blit_pass;
 pub mod copy_pass;
 pub mod filter_params;
 pub mod filter_pass;
+pub mod flash_pass;
 pub mod present_pass;
 pub mod scene_background;
 pub mod scene_geometry;

@@ -12,6 +12,7 @@ use crate::gpu::recorder::{Recorder, Step};
 use crate::gpu::{Access, Device, Image, ImageDesc};
 use crate::optics::{FilterKind, StoredDepthFilter};
 use crate::passes::blit_pass::clear_display_step;
+use crate::passes::flash_pass::FlashPass;
 use crate::passes::{
     BlitPass, CopyPass, FilterPass, PresentForm, PresentPass, ScenePass, SwapTarget,
 };
@@ -117,6 +118,8 @@ pub struct FrameWork {
     pub only_plane: Option<usize>,
     /// Scene time for animation (s).
     pub time_s: Option<f64>,
+    /// With a flash patch (`set_flash`): whether it is white this frame.
+    pub flash_white: bool,
 }
 
 /// A frame slot taken by [`Renderer::begin`].
@@ -143,6 +146,7 @@ pub struct Renderer {
     present: PresentPass,
     copy: Option<CopyPass>,
     blit: BlitPass,
+    flash: Option<FlashPass>,
     recorder: Recorder,
     ring: FrameRing,
     colour: Arc<Image>,
@@ -252,6 +256,7 @@ impl Renderer {
             present,
             copy,
             blit: BlitPass::new(device, &display),
+            flash: None,
             recorder,
             ring: FrameRing::new(device, in_flight)?,
             colour,
@@ -278,7 +283,12 @@ impl Renderer {
     ) -> Result<FrameTimes> {
         let start = Instant::now();
         let frame = self.begin()?;
-        self.submit(&frame, Some(FrameWork { only_plane, time_s }), None)?;
+        let work = FrameWork {
+            only_plane,
+            time_s,
+            flash_white: false,
+        };
+        self.submit(&frame, Some(work), None)?;
         let timings = self.ring.wait(frame.slot)?;
         let mut t = FrameTimes::from_timings(&timings);
         t.cpu_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -317,6 +327,9 @@ impl Renderer {
                 steps.extend(f.steps());
             }
             steps.extend(self.present.steps(w.only_plane));
+            if let Some(f) = &self.flash {
+                steps.extend(f.steps(w.flash_white));
+            }
             if let Some(c) = &self.copy {
                 steps.extend(c.steps());
             }
@@ -413,6 +426,13 @@ impl Renderer {
             .readback_all(self.recorder.state(&self.depth))
             .context("reading depth back")?;
         Ok(crate::gpu::buffer::f32s_from_bytes(&bytes))
+    }
+
+    /// A patch of the display image (monitor pixels) written white or black
+    /// on every frame after this (`FrameWork::flash_white`), for a photodiode.
+    pub fn set_flash(&mut self, origin: [u32; 2], size: [u32; 2]) -> Result<()> {
+        self.flash = Some(FlashPass::new(&self.device, &self.display, origin, size)?);
+        Ok(())
     }
 
     /// The monitor image of the last frame: RGB codes, row-major.
