@@ -719,3 +719,73 @@ fn the_onset_log_has_a_row_per_frame_on_clock_monotonic() {
         std::fs::remove_file(p).ok();
     }
 }
+
+/// `--pattern flash:3` end to end: the onset log marks every 3rd frame as a
+/// flash, and `dioptra timing check` reads that log back: edges made from
+/// its flash onsets (a 7 ms panel, a diode that misses flash frame 30)
+/// give that latency and that missed frame.
+#[test]
+fn flash_frames_are_logged_and_checked_against_a_diode() {
+    let w = Weston::start_sized("flash", [320, 200]);
+    let path = temp("flash");
+    let csv = std::env::temp_dir().join(format!("dioptra-flash-{}.csv", std::process::id()));
+    let diode = std::env::temp_dir().join(format!("dioptra-diode-{}.csv", std::process::id()));
+    stats(
+        &w.run(&[
+            "--skip-sync-test",
+            "--calibration",
+            &laptop(),
+            "--pattern",
+            "flash:3",
+            "--frames",
+            "60",
+            "--stats",
+            path.to_str().unwrap(),
+            "--onsets",
+            csv.to_str().unwrap(),
+        ]),
+        &path,
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let mut edges = String::from("time_ns\n");
+    let mut flashes = 0;
+    for l in lines {
+        let r: Vec<&str> = l.split(',').collect();
+        let frame: u64 = r[col("frame")].parse().unwrap();
+        assert_eq!(
+            r[col("flash")],
+            if frame % 3 == 0 { "1" } else { "0" },
+            "{l}"
+        );
+        if frame % 3 == 0 {
+            flashes += 1;
+            if frame != 30 {
+                let onset: u64 = r[col("onset_monotonic_ns")].parse().unwrap();
+                edges += &format!("{}\n", onset + 7_000_000);
+            }
+        }
+    }
+    assert_eq!(flashes, 20);
+    std::fs::write(&diode, edges).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_dioptra"))
+        .args(["timing", "check", "--same-clock", "--json", "--onsets"])
+        .arg(&csv)
+        .arg("--photodiode")
+        .arg(&diode)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(r["flashes"], 20);
+    assert_eq!(r["matched"], 19);
+    assert_eq!(r["missed_frames"], serde_json::json!([30]));
+    let l = &r["latency_ms"];
+    assert!((l["mean"].as_f64().unwrap() - 7.0).abs() < 1e-6, "{l}");
+    assert!(l["sd"].as_f64().unwrap() < 1e-6, "{l}");
+    for p in [&path, &csv, &diode] {
+        std::fs::remove_file(p).ok();
+    }
+}
