@@ -26,6 +26,7 @@ fn frame(r: &mut Renderer, white: bool) -> Vec<[u16; 3]> {
         only_plane: None,
         time_s: Some(0.0),
         flash_white: white,
+        ..FrameWork::default()
     };
     r.submit(&f, Some(work), None).unwrap();
     r.wait_idle().unwrap();

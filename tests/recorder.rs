@@ -188,7 +188,7 @@ fn frames_in_flight_give_the_images_of_frames_alone() -> anyhow::Result<()> {
             let work = FrameWork {
                 only_plane: None,
                 time_s: Some(t),
-                flash_white: false,
+                ..FrameWork::default()
             };
             r.submit(&f, Some(work), None)?;
         }

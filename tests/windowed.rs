@@ -789,3 +789,213 @@ fn flash_frames_are_logged_and_checked_against_a_diode() {
         std::fs::remove_file(p).ok();
     }
 }
+
+/// The events of a `--control -` session: the script written to stdin,
+/// JSON lines read from stdout.
+fn control_session(w: &Weston, args: &[&str], script: &str) -> (Output, Vec<serde_json::Value>) {
+    use std::io::Write;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_dioptra"))
+        .args(["run", "--control", "-"])
+        .args(args)
+        .env("XDG_RUNTIME_DIR", &w.runtime)
+        .env("WAYLAND_DISPLAY", &w.socket)
+        .env_remove("DISPLAY")
+        .env("DIOPTRA_VALIDATION", "1")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(script.as_bytes())
+        .unwrap();
+    let o = child.wait_with_output().unwrap();
+    let events = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{l}: {e}")))
+        .collect();
+    (o, events)
+}
+
+/// A scripted session of 20 trials (two stimuli built off the frame loop,
+/// each shown for 6 refreshes, a blank between; a wait for a key in trial
+/// t10, whose key is replayed): every onset and offset is reported with the
+/// compositor's refresh counts, and the length each offset reports is the
+/// difference of those counts; every stimulus whose onset and offset frames
+/// landed on their target refreshes (most, on this loaded machine: a
+/// frame late on either shortens or lengthens its stimulus, which the events
+/// say) was shown for exactly 6; the onset log has a row per frame naming
+/// what it showed, with the events' onset times; the replayed key arrives in
+/// trial t10, at a frame between that trial's start and end; a bad command
+/// is an error event and the run goes on.
+#[test]
+fn twenty_trials_under_weston() {
+    let w = Weston::start_sized("trials", [320, 200]);
+    let path = temp("trials");
+    let onsets = std::env::temp_dir().join(format!("dioptra-trials-{}.csv", std::process::id()));
+    let keys = std::env::temp_dir().join(format!("dioptra-trials-{}.keys", std::process::id()));
+    // Trial t10 starts about 40 + 10 · 10 frames in and waits up to 80.
+    std::fs::write(&keys, "# a response in trial t10\n170 Left\n").unwrap();
+    let mut script = String::from(
+        "{\"cmd\":\"load\",\"stimulus\":\"g\",\"scene\":\"builtin:grating?cpd=4&diopters=2.2\"}\n\
+         {\"cmd\":\"load\",\"stimulus\":\"f\",\"scene\":\"builtin:fronto\"}\n\
+         {\"cmd\":\"blank\",\"refreshes\":40}\n\
+         {\"cmd\":\"dance\"}\n",
+    );
+    for t in 0..20 {
+        let stim = if t % 2 == 0 { "g" } else { "f" };
+        script += &format!("{{\"cmd\":\"trial_start\",\"trial\":\"t{t:02}\"}}\n");
+        script += &format!("{{\"cmd\":\"show\",\"stimulus\":\"{stim}\",\"refreshes\":6}}\n");
+        script += "{\"cmd\":\"blank\",\"refreshes\":4}\n";
+        if t == 10 {
+            script += "{\"cmd\":\"wait_key\",\"timeout_ms\":2000}\n";
+        }
+        script += "{\"cmd\":\"trial_end\"}\n";
+    }
+    script += "{\"cmd\":\"quit\"}\n";
+    let (o, ev) = control_session(
+        &w,
+        &[
+            "--skip-sync-test",
+            "--calibration",
+            &laptop(),
+            "--keys",
+            keys.to_str().unwrap(),
+            "--onsets",
+            onsets.to_str().unwrap(),
+            "--stats",
+            path.to_str().unwrap(),
+        ],
+        &script,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let of = |kind: &str| -> Vec<&serde_json::Value> {
+        ev.iter().filter(|e| e["event"] == kind).collect()
+    };
+    assert_eq!(of("loaded").len(), 2);
+    assert_eq!(of("error").len(), 1, "{ev:?}");
+    assert!(of("error")[0]["line"].as_str().unwrap().contains("dance"));
+    let (on, off) = (of("onset"), of("offset"));
+    assert_eq!(on.len(), 20);
+    assert_eq!(off.len(), 20);
+    let mut exact = 0;
+    for (t, (a, b)) in on.iter().zip(&off).enumerate() {
+        let trial = format!("t{t:02}");
+        assert_eq!(a["trial"], trial.as_str());
+        assert_eq!(b["trial"], trial.as_str());
+        assert_eq!(a["stimulus"], if t % 2 == 0 { "g" } else { "f" });
+        assert_eq!(b["onset_frame"], a["frame"]);
+        let (ra, rb) = (
+            a["refresh"].as_u64().unwrap(),
+            b["refresh"].as_u64().unwrap(),
+        );
+        assert_eq!(b["refreshes"].as_u64().unwrap(), rb - ra, "{a} {b}");
+        let on_time = |e: &serde_json::Value| e["refresh"] == e["target_refresh"];
+        if on_time(a) && on_time(b) {
+            assert_eq!(rb - ra, 6, "{a} {b}");
+            exact += 1;
+        }
+    }
+    eprintln!("{exact} of 20 stimuli with both edges on time");
+    assert!(
+        exact >= 10,
+        "only {exact} of 20 trials with both edges on time"
+    );
+
+    // The key, in the trial whose frames it arrived among.
+    let key = of("key");
+    assert_eq!(key.len(), 1, "{ev:?}");
+    assert_eq!(key[0]["key"], "Left");
+    assert_eq!(key[0]["frame"], 170);
+    assert_eq!(key[0]["trial"], "t10");
+    let frame_of = |kind: &str| {
+        of(kind)
+            .iter()
+            .find(|e| e["trial"] == "t10")
+            .map(|e| e["frame"].as_u64().unwrap())
+            .unwrap()
+    };
+    assert!(frame_of("trial_start") <= 170 && 170 <= frame_of("trial_end"));
+    assert!(of("timeout").is_empty(), "the key ended the wait");
+
+    // Every frame has its row, naming what it showed; onsets agree.
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let text = std::fs::read_to_string(&onsets).unwrap();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len() as u64, s["frames"].as_u64().unwrap());
+    for e in &on {
+        let r = &rows[e["frame"].as_u64().unwrap() as usize];
+        assert_eq!(r[1], e["stimulus"].as_str().unwrap());
+        assert_eq!(
+            r[4].parse::<u64>().unwrap(),
+            e["onset_monotonic_ns"].as_u64().unwrap()
+        );
+    }
+    for e in &off {
+        assert_eq!(rows[e["frame"].as_u64().unwrap() as usize][1], "blank");
+    }
+    for p in [&path, &onsets, &keys] {
+        std::fs::remove_file(p).ok();
+    }
+}
+
+/// The Python client and the example experiment (a two-interval depth
+/// judgement at three distances, standard library only): six trials run
+/// and write one CSV row each, with both intervals' lengths as the
+/// display counted them.
+#[test]
+fn the_python_example_writes_a_row_per_trial() {
+    let w = Weston::start_sized("python", [320, 200]);
+    let out = std::env::temp_dir().join(format!("dioptra-responses-{}.csv", std::process::id()));
+    let o = Command::new("python3")
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/examples/depth_judgement.py"
+        ))
+        .args(["--dioptra", env!("CARGO_BIN_EXE_dioptra"), "--out"])
+        .arg(&out)
+        .args([
+            "--trials-per-distance",
+            "2",
+            "--refreshes",
+            "6",
+            "--timeout-ms",
+            "100",
+        ])
+        .args(["--", "--skip-sync-test", "--calibration", &laptop()])
+        .env("XDG_RUNTIME_DIR", &w.runtime)
+        .env("WAYLAND_DISPLAY", &w.socket)
+        .env_remove("DISPLAY")
+        .env("DIOPTRA_VALIDATION", "1")
+        .output()
+        .expect("python3 runs the example");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<Vec<&str>> = text.lines().map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows[0][0], "trial");
+    assert_eq!(rows.len(), 7, "{text}");
+    let mut refs = Vec::new();
+    for r in &rows[1..] {
+        let (reference, test): (f64, f64) = (r[1].parse().unwrap(), r[2].parse().unwrap());
+        assert!(((test - reference).abs() - 0.2).abs() < 1e-9, "{r:?}");
+        assert!(r[3] == "1" || r[3] == "2");
+        // No key within 100 ms: no response.
+        assert_eq!(r[4], "");
+        // Both intervals, as long as the display showed them (about 6).
+        let n: Vec<u64> = r[8].split(' ').map(|x| x.parse().unwrap()).collect();
+        assert_eq!(n.len(), 2, "{r:?}");
+        assert!(n.iter().all(|&k| (4..=8).contains(&k)), "{r:?}");
+        refs.push(reference);
+    }
+    for d in [2.0, 2.5, 3.0] {
+        assert_eq!(refs.iter().filter(|&&r| r == d).count(), 2, "{refs:?}");
+    }
+    std::fs::remove_file(&out).ok();
+}

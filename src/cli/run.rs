@@ -1,8 +1,10 @@
 //! `dioptra run`: drive the display, FIFO every refresh, paced and measured.
 
 use crate::display::clock::{Clock, SystemClock};
+use crate::display::control::{Control, Endpoint};
 use crate::display::driver::FrameLoop;
 use crate::display::flash::FlashPattern;
+use crate::display::keys::KeyReplay;
 use crate::display::onsets::{OnsetFormat, OnsetLog, OnsetRow, OnsetSource};
 use crate::display::pacer::period_from_intervals;
 use crate::display::pacer::{Feedback, Pacer, PacerConfig};
@@ -11,6 +13,7 @@ use crate::display::sequential::sync_line;
 use crate::display::stats::FrameRecord;
 use crate::display::stats::RunStats;
 use crate::display::sync_test::{consecutive_intervals, SyncTestConfig, SyncTestResult};
+use crate::display::trials::{Schedule, Shown as TrialShown};
 use crate::display::window::{monitor_refresh_hz, WindowEvents, WindowPresenter, WindowWanted};
 use crate::gpu::context::{ContextOptions, GpuContext};
 use crate::gpu::surface::{required_extensions, Surface};
@@ -105,6 +108,13 @@ pub struct RunArgs {
     /// The flash patch's side (px).
     #[arg(long, default_value_t = crate::display::flash::DEFAULT_SIZE_PX)]
     pub flash_size: u32,
+    /// Trials: JSON-lines commands from stdin (`-`, events to stdout) or a
+    /// Unix socket made at this path (events back on it).
+    #[arg(long)]
+    pub control: Option<String>,
+    /// Replay key presses: `<frame> <key>` per line (with --control).
+    #[arg(long)]
+    pub keys: Option<PathBuf>,
 }
 
 fn parse_xy(s: &str) -> Result<[u32; 2], String> {
@@ -216,6 +226,14 @@ pub fn run(a: &RunArgs) -> Result<()> {
                 .with_context(|| format!("--sync-out: {}: cannot open", p.display()))?,
         )),
     };
+    let replay = match &a.keys {
+        None => None,
+        Some(_) if a.control.is_none() => {
+            bail!("--keys: replayed keys go to trials: give --control")
+        }
+        Some(p) => Some(KeyReplay::new(crate::display::keys::load(p)?)),
+    };
+    let endpoint = a.control.as_deref().map(Endpoint::open).transpose()?;
     let cal = super::load_calibration(a.calibration.as_ref())?;
     let scene = crate::scene::load_scene(&a.scene)?;
     let flash = match &a.pattern {
@@ -343,6 +361,9 @@ pub fn run(a: &RunArgs) -> Result<()> {
         let mut pacer = Pacer::new(PacerConfig::new((1e9 / nominal_hz) as u64));
         let present_to_light_ns = (cal.present_to_light_ms * 1e6).round() as u64;
         let mut onsets: Option<OnsetLog> = None;
+        let stdio_control = endpoint.as_ref().is_some_and(Endpoint::is_stdio);
+        let mut endpoint = endpoint;
+        let mut replay = replay;
         let planes = a.sequential.then_some(cal.planes.len());
         let mut records = Vec::new();
         let mut frame_loop = FrameLoop::default();
@@ -382,6 +403,16 @@ pub fn run(a: &RunArgs) -> Result<()> {
             if let Some(p) = &a.onsets {
                 onsets = Some(OnsetLog::create(p)?);
             }
+            let mut control = match endpoint.take() {
+                Some(e) => {
+                    presenter.schedule = Some(Schedule::default());
+                    let builder = presenter.renderer.scene_builder();
+                    Some(Control::start(e, builder, replay.take())?)
+                }
+                None => None,
+            };
+            // After the commands end: a few frames more, for their last events.
+            let mut ending: Option<u32> = None;
             while a.frames.is_none_or(|n| (records.len() as u64) < n) {
                 event_loop.pump_app_events(Some(Duration::ZERO), &mut events);
                 if events.close {
@@ -389,6 +420,23 @@ pub fn run(a: &RunArgs) -> Result<()> {
                 }
                 if let Some(e) = events.error.take() {
                     bail!(e);
+                }
+                let keys = std::mem::take(&mut events.keys);
+                if let (Some(c), Some(s)) = (control.as_mut(), presenter.schedule.as_mut()) {
+                    c.before_frame(
+                        s,
+                        &mut presenter.renderer,
+                        keys,
+                        clock.monotonic_ns(clock.now_ns()),
+                    )?;
+                    if ending.is_none() && c.finished(s) {
+                        ending = Some(a.frames_in_flight + 4);
+                    }
+                }
+                match ending.as_mut() {
+                    Some(0) => break,
+                    Some(n) => *n -= 1,
+                    None => {}
                 }
                 let frame = records.len() as u64 + frame_loop.pending() as u64;
                 presenter.period_ns = pacer.period_ns();
@@ -413,6 +461,13 @@ pub fn run(a: &RunArgs) -> Result<()> {
                     continue;
                 }
                 let done = frame_loop.step(&mut pacer, &clock, &mut presenter, planes)?;
+                if let (Some(c), Some(s), Some((plan, _))) = (
+                    control.as_mut(),
+                    presenter.schedule.as_mut(),
+                    frame_loop.handed_over,
+                ) {
+                    c.handed_over(s, plan.index, clock.monotonic_ns(clock.now_ns()))?;
+                }
                 // The lens driver hears of a frame as it is handed over, not
                 // once it has been shown.
                 if let (Some(out), Some((plan, Some(p)))) = (sync.as_mut(), frame_loop.handed_over)
@@ -453,7 +508,28 @@ pub fn run(a: &RunArgs) -> Result<()> {
                             &cal,
                         );
                         row.flash = flash.map(|f| f.white(rec.index));
+                        if let Some(c) = presenter
+                            .schedule
+                            .as_ref()
+                            .and_then(|s| s.content(rec.index))
+                        {
+                            row.stimulus = c.stimulus.clone();
+                        }
                         log.write(&row)?;
+                    }
+                    if let (Some(c), Some(s)) = (control.as_mut(), presenter.schedule.as_mut()) {
+                        let light = present_to_light_ns;
+                        c.shown(
+                            s,
+                            &TrialShown {
+                                frame: rec.index,
+                                shown_refresh: rec.shown_refresh,
+                                target_refresh: rec.target_refresh,
+                                onset_ns: clock.monotonic_ns(rec.shown_ns) + light,
+                                intended_onset_ns: clock.monotonic_ns(rec.target_ns) + light,
+                                missed: rec.missed,
+                            },
+                        )?;
                     }
                     records.push(rec);
                 }
@@ -466,11 +542,16 @@ pub fn run(a: &RunArgs) -> Result<()> {
         }
         let stats = RunStats::new(&records, pacer.period_ns(), feedback_kind, a.sequential);
         if outcome.is_ok() {
-            println!(
+            let line = format!(
                 "{}; swapchain (re)created {} times",
                 stats.one_line(),
                 presenter.recreated
             );
+            // With --control -, stdout carries the events.
+            match stdio_control {
+                true => eprintln!("{line}"),
+                false => println!("{line}"),
+            }
         }
         if let Some(path) = &a.stats {
             let mut json = serde_json::to_value(&stats)?;

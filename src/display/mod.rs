@@ -2,6 +2,7 @@
 //! apart from rendering. The window and swapchain live in `window.rs`.
 
 pub mod clock;
+pub mod control;
 pub mod driver;
 pub mod flash;
 pub mod keys;
@@ -12,4 +13,5 @@ pub mod presentation_time;
 pub mod sequential;
 pub mod stats;
 pub mod sync_test;
+pub mod trials;
 pub mod window;

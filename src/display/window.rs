@@ -30,6 +30,10 @@ pub struct WindowEvents {
     pub close: bool,
     pub error: Option<String>,
     pub want: WindowWanted,
+    /// Keys pressed since the run loop last took them.
+    pub keys: Vec<super::keys::Key>,
+    /// Whether Shift is held (for the next key).
+    pub shift: bool,
 }
 
 #[derive(Default, Clone)]
@@ -104,6 +108,14 @@ impl ApplicationHandler for WindowEvents {
                 self.size = Some(size);
                 self.resized = true;
             }
+            WindowEvent::ModifiersChanged(m) => self.shift = m.state().shift_key(),
+            WindowEvent::KeyboardInput { event, .. }
+                if event.state == winit::event::ElementState::Pressed && !event.repeat =>
+            {
+                if let Some(k) = super::keys::Key::from_winit(&event.logical_key, self.shift) {
+                    self.keys.push(k);
+                }
+            }
             _ => {}
         }
     }
@@ -147,6 +159,8 @@ pub struct WindowPresenter<'a> {
     pub period_ns: f64,
     /// `--pattern flash:K`: which frames light the patch (the renderer has it).
     pub flash: Option<super::flash::FlashPattern>,
+    /// `--control`: what each frame shows.
+    pub schedule: Option<super::trials::Schedule>,
     /// The compositor's word on when each frame was shown, where it gives it.
     feedback: Option<PresentationFeedback>,
     device: Arc<Device>,
@@ -179,6 +193,7 @@ impl<'a> WindowPresenter<'a> {
             late_by_refreshes: BTreeMap::new(),
             period_ns: 0.0,
             flash: None,
+            schedule: None,
             feedback,
             device,
         };
@@ -433,7 +448,15 @@ impl Presenter for WindowPresenter<'_> {
             only_plane: plane,
             time_s: Some(t),
             flash_white: self.flash.is_some_and(|f| f.white(plan.index)),
+            ..FrameWork::default()
         };
+        // Trials: the schedule decides, from the refresh the frame is for.
+        let mut work = work;
+        if let Some(s) = self.schedule.as_mut() {
+            let c = s.frame(plan.index, plan.target_refresh, self.clock.now_ns());
+            work.blank = c.blank;
+            work.scene = c.scene;
+        }
         // The copy into the swapchain image is part of the frame's own
         // submission: only vkQueuePresentKHR is left for `present`.
         self.submit(&frame, Some(work))?;

@@ -259,6 +259,7 @@ impl Device {
         })();
         if result.is_err() {
             // The submit may have happened before the failure: be sure it is done before freeing.
+            let _queue = self.queue();
             let _ = unsafe { self.raw.device_wait_idle() };
         }
         unsafe {
@@ -269,6 +270,9 @@ impl Device {
     }
 
     pub fn wait_idle(&self) -> Result<()> {
+        // vkDeviceWaitIdle uses every queue: held like a submit, since other
+        // threads submit too (scenes built off the frame loop).
+        let _queue = self.queue();
         unsafe { self.raw.device_wait_idle() }.context("vkDeviceWaitIdle")
     }
 }

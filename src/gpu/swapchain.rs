@@ -173,7 +173,7 @@ impl Swapchain {
 impl Drop for Swapchain {
     fn drop(&mut self) {
         unsafe {
-            let _ = self.device.raw.device_wait_idle();
+            let _ = self.device.wait_idle();
             for s in &self.rendered {
                 self.device.raw.destroy_semaphore(*s, None);
             }

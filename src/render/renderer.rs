@@ -120,6 +120,11 @@ pub struct FrameWork {
     pub time_s: Option<f64>,
     /// With a flash patch (`set_flash`): whether it is white this frame.
     pub flash_white: bool,
+    /// Which scene: 0 the renderer's own, else one `add_scene` returned.
+    pub scene: usize,
+    /// Show nothing: the display image black (but for the flash patch),
+    /// after rendering `scene` as usual.
+    pub blank: bool,
 }
 
 /// A frame slot taken by [`Renderer::begin`].
@@ -140,8 +145,42 @@ pub struct Onscreen {
     pub rendered: vk::Semaphore,
 }
 
+/// What it takes to build another scene pass for a renderer, on any thread
+/// (scene changes are prepared off the frame loop: `Renderer::add_scene`).
+#[derive(Clone)]
+pub struct SceneBuilder {
+    device: Arc<Device>,
+    layout: ViewLayout,
+    colour: Arc<Image>,
+    depth: Arc<Image>,
+    stored: Option<StoredDepthFilter>,
+    fused: bool,
+    slots: usize,
+}
+
+impl SceneBuilder {
+    /// The scene's meshes uploaded and its shaders built.
+    pub fn build(&self, scene: &Scene) -> Result<ScenePass> {
+        let limits = crate::render::device_limits::DeviceLimits::of(self.device.info());
+        crate::render::device_limits::check_scene(scene, &limits)?;
+        ScenePass::new(
+            &self.device,
+            &self.layout,
+            scene,
+            &self.colour,
+            &self.depth,
+            self.stored.as_ref(),
+            self.fused,
+            self.slots,
+        )
+    }
+}
+
 pub struct Renderer {
     scene: ScenePass,
+    /// Scenes added after the first (`add_scene`), index 1 and on.
+    more_scenes: Vec<ScenePass>,
+    builder: SceneBuilder,
     filter: Option<FilterPass>,
     present: PresentPass,
     copy: Option<CopyPass>,
@@ -246,12 +285,23 @@ impl Renderer {
         } else {
             None
         };
+        let builder = SceneBuilder {
+            device: device.clone(),
+            layout: layout.clone(),
+            colour: colour.clone(),
+            depth: depth.clone(),
+            stored: stored.clone(),
+            fused,
+            slots: in_flight,
+        };
         let mut recorder = Recorder::new(device);
         device.submit_and_wait(|cmd| {
             recorder.record(cmd, None, vec![clear_display_step(device, &display)])
         })?;
         Ok(Renderer {
             scene: scene_pass,
+            more_scenes: Vec::new(),
+            builder,
             filter,
             present,
             copy,
@@ -286,7 +336,7 @@ impl Renderer {
         let work = FrameWork {
             only_plane,
             time_s,
-            flash_white: false,
+            ..FrameWork::default()
         };
         self.submit(&frame, Some(work), None)?;
         let timings = self.ring.wait(frame.slot)?;
@@ -317,16 +367,31 @@ impl Renderer {
         onscreen: Option<Onscreen>,
     ) -> Result<()> {
         let slot = frame.slot;
+        let scene = match work.map_or(0, |w| w.scene) {
+            0 => &mut self.scene,
+            i => self
+                .more_scenes
+                .get_mut(i - 1)
+                .with_context(|| format!("no scene {i}"))?,
+        };
         if let Some(t) = work.and_then(|w| w.time_s) {
-            self.scene.set_time(slot, t)?;
+            scene.set_time(slot, t)?;
         }
+        let scene = &*scene;
         let mut steps: Vec<Step<'_>> = Vec::new();
         if let Some(w) = work {
-            steps.extend(self.scene.steps(slot));
+            steps.extend(scene.steps(slot));
             if let Some(f) = &self.filter {
                 steps.extend(f.steps());
             }
             steps.extend(self.present.steps(w.only_plane));
+            // A blank frame costs what a frame of its scene costs (so the
+            // pacer's render budget holds for the stimulus after it, and
+            // the scene's first draw is done before it is shown), then
+            // shows black.
+            if w.blank {
+                steps.push(clear_display_step(&self.device, &self.display));
+            }
             if let Some(f) = &self.flash {
                 steps.extend(f.steps(w.flash_white));
             }
@@ -426,6 +491,18 @@ impl Renderer {
             .readback_all(self.recorder.state(&self.depth))
             .context("reading depth back")?;
         Ok(crate::gpu::buffer::f32s_from_bytes(&bytes))
+    }
+
+    /// Builds scene passes for this renderer, on any thread.
+    pub fn scene_builder(&self) -> SceneBuilder {
+        self.builder.clone()
+    }
+
+    /// A scene built by `scene_builder` (its uploads done), from now on
+    /// drawn by frames whose `FrameWork::scene` is the index returned.
+    pub fn add_scene(&mut self, pass: ScenePass) -> usize {
+        self.more_scenes.push(pass);
+        self.more_scenes.len()
     }
 
     /// A patch of the display image (monitor pixels) written white or black
