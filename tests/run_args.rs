@@ -77,5 +77,22 @@ fn bad_experiment_options_are_one_line_each() {
     let first = err.lines().next().unwrap();
     assert!(first.contains("--inject-stall"), "{err}");
     assert!(first.contains("sync:N:MS takes milliseconds"), "{err}");
+    let keys = dir.join("keys.txt");
+    std::fs::write(&keys, "0 Left\n").unwrap();
+    refused(
+        &["run", "--keys", keys.to_str().unwrap()],
+        &["--keys", "--control"],
+    );
+    std::fs::write(&keys, "0 Left\n3 Lefty\n").unwrap();
+    refused(
+        &["run", "--control", "-", "--keys", keys.to_str().unwrap()],
+        &["keys.txt: line 2: unknown key 'Lefty'"],
+    );
+    // A socket path that is taken is refused, and left alone.
+    refused(
+        &["run", "--control", keys.to_str().unwrap()],
+        &["--control", "already there"],
+    );
+    assert!(keys.exists());
     std::fs::remove_dir_all(&dir).ok();
 }

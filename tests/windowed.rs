@@ -999,3 +999,74 @@ fn the_python_example_writes_a_row_per_trial() {
     }
     std::fs::remove_file(&out).ok();
 }
+
+/// `--control SOCKET`: the run makes a Unix socket, takes its one client's
+/// commands and answers on it; a bad command is an error event there, and
+/// the socket is gone after the run.
+#[test]
+fn trials_over_a_unix_socket() {
+    use std::io::{BufRead, Write};
+    let w = Weston::start_sized("socket", [320, 200]);
+    let sock = w.runtime.join("trials.sock");
+    let child = Command::new(env!("CARGO_BIN_EXE_dioptra"))
+        .args([
+            "run",
+            "--skip-sync-test",
+            "--calibration",
+            &laptop(),
+            "--control",
+        ])
+        .arg(&sock)
+        .env("XDG_RUNTIME_DIR", &w.runtime)
+        .env("WAYLAND_DISPLAY", &w.socket)
+        .env_remove("DISPLAY")
+        .env("DIOPTRA_VALIDATION", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while !sock.exists() {
+        assert!(start.elapsed() < Duration::from_secs(20), "no socket");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let mut s = std::os::unix::net::UnixStream::connect(&sock).unwrap();
+    s.write_all(
+        b"{\"cmd\":\"load\",\"stimulus\":\"g\",\"scene\":\"builtin:grating?cpd=2\"}\n\
+          {\"cmd\":\"show\",\"stimulus\":\"nothing\",\"refreshes\":3}\n\
+          {\"cmd\":\"trial_start\",\"trial\":\"only\"}\n\
+          {\"cmd\":\"show\",\"stimulus\":\"g\",\"refreshes\":3}\n\
+          {\"cmd\":\"trial_end\"}\n{\"cmd\":\"quit\"}\n",
+    )
+    .unwrap();
+    let events: Vec<serde_json::Value> = std::io::BufReader::new(s)
+        .lines()
+        .map(|l| serde_json::from_str(&l.unwrap()).unwrap())
+        .collect();
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let kinds: Vec<&str> = events
+        .iter()
+        .map(|e| e["event"].as_str().unwrap())
+        .collect();
+    for k in [
+        "loaded",
+        "error",
+        "trial_start",
+        "onset",
+        "offset",
+        "trial_end",
+    ] {
+        assert!(kinds.contains(&k), "{kinds:?}");
+    }
+    let err = events.iter().find(|e| e["event"] == "error").unwrap();
+    assert!(
+        err["message"].as_str().unwrap().contains("'nothing'"),
+        "{err}"
+    );
+    let onset = events.iter().find(|e| e["event"] == "onset").unwrap();
+    assert_eq!(onset["trial"], "only");
+    // Stdout has the summary only: the events went to the socket.
+    assert!(String::from_utf8_lossy(&o.stdout).contains("frames"));
+    assert!(!sock.exists(), "the socket outlived the run");
+}
