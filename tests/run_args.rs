@@ -88,6 +88,10 @@ fn bad_experiment_options_are_one_line_each() {
         &["run", "--control", "-", "--keys", keys.to_str().unwrap()],
         &["keys.txt: line 2: unknown key 'Lefty'"],
     );
+    refused(
+        &["run", "--control", "-", "--sequential", "--sync-out", "-"],
+        &["--sync-out - and --control -"],
+    );
     // A socket path that is taken is refused, and left alone.
     refused(
         &["run", "--control", keys.to_str().unwrap()],

@@ -226,6 +226,11 @@ pub fn run(a: &RunArgs) -> Result<()> {
                 .with_context(|| format!("--sync-out: {}: cannot open", p.display()))?,
         )),
     };
+    if a.control.as_deref() == Some("-")
+        && a.sync_out.as_ref().is_some_and(|p| p.as_os_str() == "-")
+    {
+        bail!("--sync-out - and --control -: both would write to stdout; give --sync-out a file");
+    }
     let replay = match &a.keys {
         None => None,
         Some(_) if a.control.is_none() => {
