@@ -106,6 +106,7 @@ fn presents_frames_with_fifo_and_no_validation_error() {
     let path = temp("paced");
     let s = stats(
         &w.run(&[
+            "--skip-sync-test",
             "--calibration",
             &laptop(),
             "--frames",
@@ -117,6 +118,8 @@ fn presents_frames_with_fifo_and_no_validation_error() {
     );
     assert_eq!(s["frames"], 60);
     assert_eq!(s["per_frame"].as_array().unwrap().len(), 60);
+    assert_eq!(s["sync_test"]["skipped"], true);
+    assert_eq!(s["sync_test"]["tries"].as_array().unwrap().len(), 0);
     let first = s["per_frame"][0]["submit_ns"].as_f64().unwrap();
     let last = s["per_frame"][59]["submit_ns"].as_f64().unwrap();
     let per_frame_ms = (last - first) / 59.0 / 1e6;
@@ -162,6 +165,7 @@ fn paced_cadence_matches_the_compositor() {
     let paced = temp("cadence-paced");
     let f = stats(
         &w.run(&[
+            "--skip-sync-test",
             "--calibration",
             &laptop(),
             "--unpaced",
@@ -174,6 +178,7 @@ fn paced_cadence_matches_the_compositor() {
     );
     let p = stats(
         &w.run(&[
+            "--skip-sync-test",
             "--calibration",
             &laptop(),
             "--frames",
@@ -241,6 +246,7 @@ fn injected_stalls_are_counted_exactly() {
         tries += 1;
         let s = stats(
             &w.run(&[
+                "--skip-sync-test",
                 "--calibration",
                 &laptop(),
                 "--frames",
@@ -293,6 +299,7 @@ fn survives_a_resize_storm() {
     let path = temp("resize");
     let s = stats(
         &w.run(&[
+            "--skip-sync-test",
             "--calibration",
             &laptop(),
             "--windowed",
@@ -328,6 +335,7 @@ fn sequential_mode_writes_a_sync_line_per_frame() {
     let _ = std::fs::remove_file(&sync);
     let s = stats(
         &w.run(&[
+            "--skip-sync-test",
             "--calibration",
             &laptop(),
             "--sequential",
@@ -382,9 +390,13 @@ fn a_compositor_that_dies_ends_the_run_with_one_line() {
     let mut w = Weston::start_sized("dies", [320, 200]);
     let path = temp("dies");
     let _ = std::fs::remove_file(&path);
+    let onsets =
+        std::env::temp_dir().join(format!("dioptra-onsets-{}-dies.csv", std::process::id()));
     let child = Command::new(env!("CARGO_BIN_EXE_dioptra"))
-        .args(["run", "--calibration", &laptop(), "--frames", "100000"])
+        .args(["run", "--skip-sync-test", "--calibration", &laptop()])
+        .args(["--frames", "100000"])
         .args(["--stats", path.to_str().unwrap()])
+        .args(["--onsets", onsets.to_str().unwrap()])
         .env("XDG_RUNTIME_DIR", &w.runtime)
         .env("WAYLAND_DISPLAY", &w.socket)
         .env_remove("DISPLAY")
@@ -415,5 +427,646 @@ fn a_compositor_that_dies_ends_the_run_with_one_line() {
     let frames = s["frames"].as_u64().unwrap();
     assert!(frames > 0 && frames < 100_000, "{frames} frames");
     assert_eq!(s["per_frame"].as_array().unwrap().len() as u64, frames);
+    // The onset log, flushed row by row, has every frame up to the end.
+    let rows = std::fs::read_to_string(&onsets).unwrap().lines().count() as u64 - 1;
+    assert_eq!(rows, frames);
     std::fs::remove_file(&path).ok();
+    std::fs::remove_file(&onsets).ok();
+}
+
+/// The compositor's own period (ms): the median interval between frames it
+/// reports shown when they come as fast as FIFO takes them (`--unpaced`,
+/// no sync test), the reference the sync test's figures are checked against.
+fn compositor_period_ms(w: &Weston, name: &str) -> f64 {
+    let path = temp(name);
+    let s = stats(
+        &w.run(&[
+            "--skip-sync-test",
+            "--calibration",
+            &laptop(),
+            "--unpaced",
+            "--frames",
+            "80",
+            "--stats",
+            path.to_str().unwrap(),
+        ]),
+        &path,
+    );
+    std::fs::remove_file(&path).ok();
+    median(shown_intervals(&s)[10..].to_vec())
+}
+
+/// tests/data/tiny.toml with its refresh set to `hz` and `extra` appended,
+/// written to a temporary file.
+fn tiny_with(name: &str, hz: f64, extra: &str) -> PathBuf {
+    let text = std::fs::read_to_string(laptop()).unwrap();
+    assert!(text.contains("refresh_hz = 60.0"));
+    let text = text.replacen("refresh_hz = 60.0", &format!("refresh_hz = {hz}"), 1) + extra;
+    let path = std::env::temp_dir().join(format!("dioptra-cal-{}-{name}.toml", std::process::id()));
+    std::fs::write(&path, text).unwrap();
+    path
+}
+
+/// The tolerances the sync tests pass. Weston's headless output is a timer
+/// loop on a machine shared with other builds, not a display's crystal: its
+/// valid intervals scatter by 0.2 to 1.3 ms SD per 50 and their mean runs up
+/// to 2.5 % over the median (late repaints; BENCHMARKS.md "Start-up sync
+/// test"), so the defaults (0.2 ms, 1 %) would test the machine's load, not
+/// the sync test. The refusals are tested on figures far from these.
+const WESTON_SD_MS: &str = "3.0";
+const WESTON_PERIOD_PCT: &str = "5";
+
+fn sync_run(w: &Weston, cal: &str, stats: &Path, extra: &[&str]) -> Output {
+    let mut args = vec!["--calibration", cal, "--frames", "30"];
+    args.extend(["--stats", stats.to_str().unwrap()]);
+    args.extend(["--sync-tolerance-ms", WESTON_SD_MS]);
+    args.extend(["--sync-period-tolerance-pct", WESTON_PERIOD_PCT]);
+    args.extend(extra);
+    w.run(&args)
+}
+
+/// The start-up sync test under Weston: with the calibration's refresh set to
+/// the compositor's own, it passes, and its figures are the display's: at
+/// least 50 valid intervals, SD within the tolerance, and a period within
+/// the tolerance of the compositor's (measured independently, above) and of
+/// the run's own period estimate.
+#[test]
+fn the_sync_test_passes_under_weston() {
+    let w = Weston::start_sized("sync-pass", [320, 200]);
+    let period = compositor_period_ms(&w, "sync-pass-ref");
+    let cal = tiny_with("sync-pass", 1e3 / period, "");
+    let path = temp("sync-pass");
+    let s = stats(&sync_run(&w, cal.to_str().unwrap(), &path, &[]), &path);
+    let t = &s["sync_test"];
+    eprintln!("compositor {period:.3} ms; sync test {t}");
+    assert_eq!(t["skipped"], false);
+    assert_eq!(t["passed"], true);
+    assert_eq!(t["source"], "presentation_time");
+    let tries = t["tries"].as_array().unwrap();
+    assert!((1..=3).contains(&tries.len()));
+    let last = tries.last().unwrap();
+    assert!(last["problem"].is_null(), "{last}");
+    assert!(last["intervals"].as_u64().unwrap() >= 50, "{last}");
+    assert!(last["sd_ms"].as_f64().unwrap() <= 3.0, "{last}");
+    let measured = last["period_ms"].as_f64().unwrap();
+    assert!(
+        (measured / period - 1.0).abs() <= 0.05,
+        "{measured} vs {period}"
+    );
+    let estimate = s["refresh_period_ms"].as_f64().unwrap();
+    assert!(
+        (estimate / period - 1.0).abs() <= 0.05,
+        "{estimate} vs {period}"
+    );
+    assert_eq!(s["frames"], 30);
+    std::fs::remove_file(&path).ok();
+    std::fs::remove_file(&cal).ok();
+}
+
+/// The statistics of a refused run: the sync test failed after three tries,
+/// no frame run; the one-line error names the problem of each try.
+fn refused(o: &Output, path: &Path) -> (Vec<serde_json::Value>, String) {
+    let err = String::from_utf8_lossy(&o.stderr).to_string();
+    assert!(!o.status.success(), "the sync test passed: {err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "not one line: {err}");
+    assert!(err.starts_with("error: sync test failed"), "{err}");
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap();
+    assert_eq!(s["sync_test"]["passed"], false, "{s}");
+    assert_eq!(s["complete"], false);
+    assert_eq!(s["frames"], 0);
+    let tries = s["sync_test"]["tries"].as_array().unwrap().clone();
+    assert_eq!(tries.len(), 3, "{s}");
+    for t in &tries {
+        assert!(err.contains(t["problem"].as_str().unwrap()), "{err}");
+    }
+    (tries, err)
+}
+
+/// The sync test refuses to run, with the figures, when: a stall injected
+/// into every try (4 s before the 20th present) leaves fewer than 50 valid
+/// intervals within 5 s; the intervals scatter more than the tolerance
+/// (1 µs: no compositor keeps that); the calibration's refresh is not the
+/// display's (tiny.toml's 60 Hz; Weston's headless output repaints every
+/// 25 ms). A refused run begins no onset log.
+#[test]
+fn the_sync_test_refuses_a_stall_a_scatter_and_a_wrong_refresh() {
+    let w = Weston::start_sized("sync-fail", [320, 200]);
+    let period = compositor_period_ms(&w, "sync-fail-ref");
+    let cal = tiny_with("sync-fail", 1e3 / period, "");
+    let cal = cal.to_str().unwrap();
+    let path = temp("sync-fail");
+    let onsets =
+        std::env::temp_dir().join(format!("dioptra-onsets-{}-refused.csv", std::process::id()));
+    let _ = std::fs::remove_file(&onsets);
+    let o = sync_run(
+        &w,
+        cal,
+        &path,
+        &[
+            "--inject-stall",
+            "sync:20:4000",
+            "--onsets",
+            onsets.to_str().unwrap(),
+        ],
+    );
+    let (tries, err) = refused(&o, &path);
+    for t in &tries {
+        let n = t["intervals"].as_u64().unwrap();
+        assert!(n < 50, "{t}");
+        assert!(t["duration_ms"].as_f64().unwrap() >= 4000.0, "{t}");
+        assert!(
+            t["problem"].as_str().unwrap().contains("fewer than 50"),
+            "{t}"
+        );
+        assert!(err.contains(&format!("{n} valid intervals")), "{err}");
+    }
+    assert!(!onsets.exists(), "a refused run began an onset log");
+
+    let o = w.run(&[
+        "--calibration",
+        cal,
+        "--frames",
+        "30",
+        "--stats",
+        path.to_str().unwrap(),
+        "--sync-tolerance-ms",
+        "0.001",
+        "--sync-period-tolerance-pct",
+        WESTON_PERIOD_PCT,
+    ]);
+    let (tries, err) = refused(&o, &path);
+    for t in &tries {
+        let sd = t["sd_ms"].as_f64().unwrap();
+        assert!(sd > 0.001 && t["intervals"].as_u64().unwrap() >= 50, "{t}");
+        assert!(t["problem"].as_str().unwrap().starts_with("SD "), "{t}");
+        assert!(err.contains(&format!("SD {sd:.3} ms")), "{err}");
+    }
+
+    let o = sync_run(&w, &laptop(), &path, &[]);
+    let (tries, err) = refused(&o, &path);
+    for t in &tries {
+        // The display's period, not the calibration's: within the validity
+        // window (±20 %) of the compositor's; far from 16.667 ms.
+        let p = t["period_ms"].as_f64().unwrap();
+        assert!((p / period - 1.0).abs() < 0.2, "{t}");
+        assert!(t["problem"].as_str().unwrap().starts_with("period "), "{t}");
+    }
+    assert!(err.contains("16.667"), "{err}");
+    std::fs::remove_file(&path).ok();
+    std::fs::remove_file(cal).ok();
+}
+
+/// Now on CLOCK_MONOTONIC (ns), as this process sees it.
+fn monotonic_now() -> u64 {
+    dioptra::display::clock::clock_id_now_ns(dioptra::display::clock::CLOCK_MONOTONIC).unwrap()
+}
+
+/// The onset log: one CSV row per frame, the same frames and times as the
+/// statistics (shown times moved to CLOCK_MONOTONIC by the clock's origin,
+/// plus the calibration's present-to-light delay), every onset between this
+/// process's CLOCK_MONOTONIC before and after the run, and taken from the
+/// compositor's feedback. In JSON lines, sequential mode names the plane.
+#[test]
+fn the_onset_log_has_a_row_per_frame_on_clock_monotonic() {
+    let w = Weston::start_sized("onsets", [320, 200]);
+    let cal = tiny_with("onsets", 60.0, "\n[timing]\npresent_to_light_ms = 5.0\n");
+    let path = temp("onsets");
+    let csv = std::env::temp_dir().join(format!("dioptra-onsets-{}.csv", std::process::id()));
+    let before = monotonic_now();
+    let s = stats(
+        &w.run(&[
+            "--skip-sync-test",
+            "--calibration",
+            cal.to_str().unwrap(),
+            "--frames",
+            "40",
+            "--stats",
+            path.to_str().unwrap(),
+            "--onsets",
+            csv.to_str().unwrap(),
+        ]),
+        &path,
+    );
+    let after = monotonic_now();
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    assert!(header.contains(&"onset_monotonic_ns"), "{header:?}");
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    let frames = s["per_frame"].as_array().unwrap();
+    assert_eq!(rows.len(), 40);
+    assert_eq!(frames.len(), 40);
+    let origin = s["clock_origin_monotonic_ns"].as_u64().unwrap();
+    let light = 5_000_000u64;
+    for (r, f) in rows.iter().zip(frames) {
+        let u = |name: &str| r[col(name)].parse::<u64>().unwrap();
+        assert_eq!(u("frame"), f["index"].as_u64().unwrap());
+        assert_eq!(u("present_to_light_ns"), light);
+        let onset = u("onset_monotonic_ns");
+        assert_eq!(onset, origin + f["shown_ns"].as_u64().unwrap() + light);
+        assert_eq!(
+            u("intended_onset_monotonic_ns"),
+            origin + f["target_ns"].as_u64().unwrap() + light
+        );
+        assert_eq!(u("missed"), f["missed"].as_u64().unwrap());
+        assert_eq!(u("target_refresh"), f["target_refresh"].as_u64().unwrap());
+        assert!(
+            before < onset && onset < after + light,
+            "{onset} not in {before}..{after}"
+        );
+        let source = r[col("onset_source")];
+        match f["observed"].as_bool().unwrap() {
+            true => assert_eq!(source, "presentation_time"),
+            false => assert_eq!(source, "predicted"),
+        }
+        assert!(r[col("stimulus")] == "builtin:spin");
+        assert!(r[col("plane")].is_empty());
+    }
+
+    let jsonl = std::env::temp_dir().join(format!("dioptra-onsets-{}.jsonl", std::process::id()));
+    let s = stats(
+        &w.run(&[
+            "--skip-sync-test",
+            "--calibration",
+            &laptop(),
+            "--sequential",
+            "--frames",
+            "12",
+            "--stats",
+            path.to_str().unwrap(),
+            "--onsets",
+            jsonl.to_str().unwrap(),
+        ]),
+        &path,
+    );
+    let rows: Vec<serde_json::Value> = std::fs::read_to_string(&jsonl)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(rows.len(), 12);
+    for (r, f) in rows.iter().zip(s["per_frame"].as_array().unwrap()) {
+        let plane = ["near", "mid", "far"][f["plane"].as_u64().unwrap() as usize];
+        assert_eq!(r["plane"], plane);
+        assert_eq!(r["present_to_light_ns"], 0);
+        assert_eq!(
+            r["onset_monotonic_ns"].as_u64().unwrap(),
+            s["clock_origin_monotonic_ns"].as_u64().unwrap() + f["shown_ns"].as_u64().unwrap()
+        );
+    }
+    for p in [&path, &csv, &jsonl, &cal] {
+        std::fs::remove_file(p).ok();
+    }
+}
+
+/// `--pattern flash:3` end to end: the onset log marks every 3rd frame as a
+/// flash, and `dioptra timing check` reads that log back: edges made from
+/// its flash onsets (a 7 ms panel, a diode that misses flash frame 30)
+/// give that latency and that missed frame.
+#[test]
+fn flash_frames_are_logged_and_checked_against_a_diode() {
+    let w = Weston::start_sized("flash", [320, 200]);
+    let path = temp("flash");
+    let csv = std::env::temp_dir().join(format!("dioptra-flash-{}.csv", std::process::id()));
+    let diode = std::env::temp_dir().join(format!("dioptra-diode-{}.csv", std::process::id()));
+    stats(
+        &w.run(&[
+            "--skip-sync-test",
+            "--calibration",
+            &laptop(),
+            "--pattern",
+            "flash:3",
+            "--frames",
+            "60",
+            "--stats",
+            path.to_str().unwrap(),
+            "--onsets",
+            csv.to_str().unwrap(),
+        ]),
+        &path,
+    );
+    let text = std::fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let mut edges = String::from("time_ns\n");
+    let mut flashes = 0;
+    for l in lines {
+        let r: Vec<&str> = l.split(',').collect();
+        let frame: u64 = r[col("frame")].parse().unwrap();
+        assert_eq!(
+            r[col("flash")],
+            if frame % 3 == 0 { "1" } else { "0" },
+            "{l}"
+        );
+        if frame % 3 == 0 {
+            flashes += 1;
+            if frame != 30 {
+                let onset: u64 = r[col("onset_monotonic_ns")].parse().unwrap();
+                edges += &format!("{}\n", onset + 7_000_000);
+            }
+        }
+    }
+    assert_eq!(flashes, 20);
+    std::fs::write(&diode, edges).unwrap();
+    let o = Command::new(env!("CARGO_BIN_EXE_dioptra"))
+        .args(["timing", "check", "--same-clock", "--json", "--onsets"])
+        .arg(&csv)
+        .arg("--photodiode")
+        .arg(&diode)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(r["flashes"], 20);
+    assert_eq!(r["matched"], 19);
+    assert_eq!(r["missed_frames"], serde_json::json!([30]));
+    let l = &r["latency_ms"];
+    assert!((l["mean"].as_f64().unwrap() - 7.0).abs() < 1e-6, "{l}");
+    assert!(l["sd"].as_f64().unwrap() < 1e-6, "{l}");
+    for p in [&path, &csv, &diode] {
+        std::fs::remove_file(p).ok();
+    }
+}
+
+/// The events of a `--control -` session: the script written to stdin,
+/// JSON lines read from stdout.
+fn control_session(w: &Weston, args: &[&str], script: &str) -> (Output, Vec<serde_json::Value>) {
+    use std::io::Write;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_dioptra"))
+        .args(["run", "--control", "-"])
+        .args(args)
+        .env("XDG_RUNTIME_DIR", &w.runtime)
+        .env("WAYLAND_DISPLAY", &w.socket)
+        .env_remove("DISPLAY")
+        .env("DIOPTRA_VALIDATION", "1")
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(script.as_bytes())
+        .unwrap();
+    let o = child.wait_with_output().unwrap();
+    let events = String::from_utf8_lossy(&o.stdout)
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{l}: {e}")))
+        .collect();
+    (o, events)
+}
+
+/// A scripted session of 20 trials (two stimuli built off the frame loop,
+/// each shown for 6 refreshes, a blank between; a wait for a key in trial
+/// t10, whose key is replayed): every onset and offset is reported with the
+/// compositor's refresh counts, and the length each offset reports is the
+/// difference of those counts; every stimulus whose onset and offset frames
+/// landed on their target refreshes (most, on this loaded machine: a
+/// frame late on either shortens or lengthens its stimulus, which the events
+/// say) was shown for exactly 6; the onset log has a row per frame naming
+/// what it showed, with the events' onset times; the replayed key arrives in
+/// trial t10, at a frame between that trial's start and end; a bad command
+/// is an error event and the run goes on.
+#[test]
+fn twenty_trials_under_weston() {
+    let w = Weston::start_sized("trials", [320, 200]);
+    let path = temp("trials");
+    let onsets = std::env::temp_dir().join(format!("dioptra-trials-{}.csv", std::process::id()));
+    let keys = std::env::temp_dir().join(format!("dioptra-trials-{}.keys", std::process::id()));
+    // Trial t10 starts about 40 + 10 · 10 frames in and waits up to 80.
+    std::fs::write(&keys, "# a response in trial t10\n170 Left\n").unwrap();
+    let mut script = String::from(
+        "{\"cmd\":\"load\",\"stimulus\":\"g\",\"scene\":\"builtin:grating?cpd=4&diopters=2.2\"}\n\
+         {\"cmd\":\"load\",\"stimulus\":\"f\",\"scene\":\"builtin:fronto\"}\n\
+         {\"cmd\":\"blank\",\"refreshes\":40}\n\
+         {\"cmd\":\"dance\"}\n",
+    );
+    for t in 0..20 {
+        let stim = if t % 2 == 0 { "g" } else { "f" };
+        script += &format!("{{\"cmd\":\"trial_start\",\"trial\":\"t{t:02}\"}}\n");
+        script += &format!("{{\"cmd\":\"show\",\"stimulus\":\"{stim}\",\"refreshes\":6}}\n");
+        script += "{\"cmd\":\"blank\",\"refreshes\":4}\n";
+        if t == 10 {
+            script += "{\"cmd\":\"wait_key\",\"timeout_ms\":2000}\n";
+        }
+        script += "{\"cmd\":\"trial_end\"}\n";
+    }
+    script += "{\"cmd\":\"quit\"}\n";
+    let (o, ev) = control_session(
+        &w,
+        &[
+            "--skip-sync-test",
+            "--calibration",
+            &laptop(),
+            "--keys",
+            keys.to_str().unwrap(),
+            "--onsets",
+            onsets.to_str().unwrap(),
+            "--stats",
+            path.to_str().unwrap(),
+        ],
+        &script,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let of = |kind: &str| -> Vec<&serde_json::Value> {
+        ev.iter().filter(|e| e["event"] == kind).collect()
+    };
+    assert_eq!(of("loaded").len(), 2);
+    assert_eq!(of("error").len(), 1, "{ev:?}");
+    assert!(of("error")[0]["line"].as_str().unwrap().contains("dance"));
+    let (on, off) = (of("onset"), of("offset"));
+    assert_eq!(on.len(), 20);
+    assert_eq!(off.len(), 20);
+    let mut exact = 0;
+    for (t, (a, b)) in on.iter().zip(&off).enumerate() {
+        let trial = format!("t{t:02}");
+        assert_eq!(a["trial"], trial.as_str());
+        assert_eq!(b["trial"], trial.as_str());
+        assert_eq!(a["stimulus"], if t % 2 == 0 { "g" } else { "f" });
+        assert_eq!(b["onset_frame"], a["frame"]);
+        let (ra, rb) = (
+            a["refresh"].as_u64().unwrap(),
+            b["refresh"].as_u64().unwrap(),
+        );
+        assert_eq!(b["refreshes"].as_u64().unwrap(), rb - ra, "{a} {b}");
+        let on_time = |e: &serde_json::Value| e["refresh"] == e["target_refresh"];
+        if on_time(a) && on_time(b) {
+            assert_eq!(rb - ra, 6, "{a} {b}");
+            exact += 1;
+        }
+    }
+    eprintln!("{exact} of 20 stimuli with both edges on time");
+    assert!(
+        exact >= 10,
+        "only {exact} of 20 trials with both edges on time"
+    );
+
+    // The key, in the trial whose frames it arrived among.
+    let key = of("key");
+    assert_eq!(key.len(), 1, "{ev:?}");
+    assert_eq!(key[0]["key"], "Left");
+    assert_eq!(key[0]["frame"], 170);
+    assert_eq!(key[0]["trial"], "t10");
+    let frame_of = |kind: &str| {
+        of(kind)
+            .iter()
+            .find(|e| e["trial"] == "t10")
+            .map(|e| e["frame"].as_u64().unwrap())
+            .unwrap()
+    };
+    assert!(frame_of("trial_start") <= 170 && 170 <= frame_of("trial_end"));
+    assert!(of("timeout").is_empty(), "the key ended the wait");
+
+    // Every frame has its row, naming what it showed; onsets agree.
+    let s: serde_json::Value = serde_json::from_slice(&std::fs::read(&path).unwrap()).unwrap();
+    let text = std::fs::read_to_string(&onsets).unwrap();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len() as u64, s["frames"].as_u64().unwrap());
+    for e in &on {
+        let r = &rows[e["frame"].as_u64().unwrap() as usize];
+        assert_eq!(r[1], e["stimulus"].as_str().unwrap());
+        assert_eq!(
+            r[4].parse::<u64>().unwrap(),
+            e["onset_monotonic_ns"].as_u64().unwrap()
+        );
+    }
+    for e in &off {
+        assert_eq!(rows[e["frame"].as_u64().unwrap() as usize][1], "blank");
+    }
+    for p in [&path, &onsets, &keys] {
+        std::fs::remove_file(p).ok();
+    }
+}
+
+/// The Python client and the example experiment (a two-interval depth
+/// judgement at three distances, standard library only): six trials run
+/// and write one CSV row each, with both intervals' lengths as the
+/// display counted them.
+#[test]
+fn the_python_example_writes_a_row_per_trial() {
+    let w = Weston::start_sized("python", [320, 200]);
+    let out = std::env::temp_dir().join(format!("dioptra-responses-{}.csv", std::process::id()));
+    let o = Command::new("python3")
+        .arg(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/examples/depth_judgement.py"
+        ))
+        .args(["--dioptra", env!("CARGO_BIN_EXE_dioptra"), "--out"])
+        .arg(&out)
+        .args([
+            "--trials-per-distance",
+            "2",
+            "--refreshes",
+            "6",
+            "--timeout-ms",
+            "100",
+        ])
+        .args(["--", "--skip-sync-test", "--calibration", &laptop()])
+        .env("XDG_RUNTIME_DIR", &w.runtime)
+        .env("WAYLAND_DISPLAY", &w.socket)
+        .env_remove("DISPLAY")
+        .env("DIOPTRA_VALIDATION", "1")
+        .output()
+        .expect("python3 runs the example");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let rows: Vec<Vec<&str>> = text.lines().map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows[0][0], "trial");
+    assert_eq!(rows.len(), 7, "{text}");
+    let mut refs = Vec::new();
+    for r in &rows[1..] {
+        let (reference, test): (f64, f64) = (r[1].parse().unwrap(), r[2].parse().unwrap());
+        assert!(((test - reference).abs() - 0.2).abs() < 1e-9, "{r:?}");
+        assert!(r[3] == "1" || r[3] == "2");
+        // No key within 100 ms: no response.
+        assert_eq!(r[4], "");
+        // Both intervals, as long as the display showed them (about 6).
+        let n: Vec<u64> = r[8].split(' ').map(|x| x.parse().unwrap()).collect();
+        assert_eq!(n.len(), 2, "{r:?}");
+        assert!(n.iter().all(|&k| (4..=8).contains(&k)), "{r:?}");
+        refs.push(reference);
+    }
+    for d in [2.0, 2.5, 3.0] {
+        assert_eq!(refs.iter().filter(|&&r| r == d).count(), 2, "{refs:?}");
+    }
+    std::fs::remove_file(&out).ok();
+}
+
+/// `--control SOCKET`: the run makes a Unix socket, takes its one client's
+/// commands and answers on it; a bad command is an error event there, and
+/// the socket is gone after the run.
+#[test]
+fn trials_over_a_unix_socket() {
+    use std::io::{BufRead, Write};
+    let w = Weston::start_sized("socket", [320, 200]);
+    let sock = w.runtime.join("trials.sock");
+    let child = Command::new(env!("CARGO_BIN_EXE_dioptra"))
+        .args([
+            "run",
+            "--skip-sync-test",
+            "--calibration",
+            &laptop(),
+            "--control",
+        ])
+        .arg(&sock)
+        .env("XDG_RUNTIME_DIR", &w.runtime)
+        .env("WAYLAND_DISPLAY", &w.socket)
+        .env_remove("DISPLAY")
+        .env("DIOPTRA_VALIDATION", "1")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    while !sock.exists() {
+        assert!(start.elapsed() < Duration::from_secs(20), "no socket");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let mut s = std::os::unix::net::UnixStream::connect(&sock).unwrap();
+    s.write_all(
+        b"{\"cmd\":\"load\",\"stimulus\":\"g\",\"scene\":\"builtin:grating?cpd=2\"}\n\
+          {\"cmd\":\"show\",\"stimulus\":\"nothing\",\"refreshes\":3}\n\
+          {\"cmd\":\"trial_start\",\"trial\":\"only\"}\n\
+          {\"cmd\":\"show\",\"stimulus\":\"g\",\"refreshes\":3}\n\
+          {\"cmd\":\"trial_end\"}\n{\"cmd\":\"quit\"}\n",
+    )
+    .unwrap();
+    let events: Vec<serde_json::Value> = std::io::BufReader::new(s)
+        .lines()
+        .map(|l| serde_json::from_str(&l.unwrap()).unwrap())
+        .collect();
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let kinds: Vec<&str> = events
+        .iter()
+        .map(|e| e["event"].as_str().unwrap())
+        .collect();
+    for k in [
+        "loaded",
+        "error",
+        "trial_start",
+        "onset",
+        "offset",
+        "trial_end",
+    ] {
+        assert!(kinds.contains(&k), "{kinds:?}");
+    }
+    let err = events.iter().find(|e| e["event"] == "error").unwrap();
+    assert!(
+        err["message"].as_str().unwrap().contains("'nothing'"),
+        "{err}"
+    );
+    let onset = events.iter().find(|e| e["event"] == "onset").unwrap();
+    assert_eq!(onset["trial"], "only");
+    // Stdout has the summary only: the events went to the socket.
+    assert!(String::from_utf8_lossy(&o.stdout).contains("frames"));
+    assert!(!sock.exists(), "the socket outlived the run");
 }

@@ -9,6 +9,7 @@ pub mod run;
 pub mod selftest;
 pub mod simulate;
 pub mod study;
+pub mod timing;
 pub mod weights;
 
 use clap::{Parser, Subcommand};
@@ -52,6 +53,9 @@ pub enum Command {
     /// What accuracy costs in time: configurations x scenes, each timed and
     /// scored in one run: study.csv, study.json, study.md, pareto.png, atf.png.
     Study(study::StudyArgs),
+    /// Onsets against light: a photodiode's edges matched to an onset log.
+    #[command(subcommand)]
+    Timing(timing::TimingCommand),
 }
 
 pub fn run(cli: Cli) -> anyhow::Result<()> {
@@ -66,6 +70,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
         Command::Simulate(c) => simulate::run(&c),
         Command::Decompose(a) => decompose::run(&a),
         Command::Study(a) => study::run(&a),
+        Command::Timing(c) => timing::run(&c),
     }
 }
 

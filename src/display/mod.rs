@@ -2,9 +2,16 @@
 //! apart from rendering. The window and swapchain live in `window.rs`.
 
 pub mod clock;
+pub mod control;
 pub mod driver;
+pub mod flash;
+pub mod keys;
+pub mod onsets;
 pub mod pacer;
+pub mod photodiode;
 pub mod presentation_time;
 pub mod sequential;
 pub mod stats;
+pub mod sync_test;
+pub mod trials;
 pub mod window;

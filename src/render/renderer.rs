@@ -12,6 +12,7 @@ use crate::gpu::recorder::{Recorder, Step};
 use crate::gpu::{Access, Device, Image, ImageDesc};
 use crate::optics::{FilterKind, StoredDepthFilter};
 use crate::passes::blit_pass::clear_display_step;
+use crate::passes::flash_pass::FlashPass;
 use crate::passes::{
     BlitPass, CopyPass, FilterPass, PresentForm, PresentPass, ScenePass, SwapTarget,
 };
@@ -117,6 +118,13 @@ pub struct FrameWork {
     pub only_plane: Option<usize>,
     /// Scene time for animation (s).
     pub time_s: Option<f64>,
+    /// With a flash patch (`set_flash`): whether it is white this frame.
+    pub flash_white: bool,
+    /// Which scene: 0 the renderer's own, else one `add_scene` returned.
+    pub scene: usize,
+    /// Show nothing: the display image black (but for the flash patch),
+    /// after rendering `scene` as usual.
+    pub blank: bool,
 }
 
 /// A frame slot taken by [`Renderer::begin`].
@@ -137,12 +145,47 @@ pub struct Onscreen {
     pub rendered: vk::Semaphore,
 }
 
+/// What it takes to build another scene pass for a renderer, on any thread
+/// (scene changes are prepared off the frame loop: `Renderer::add_scene`).
+#[derive(Clone)]
+pub struct SceneBuilder {
+    device: Arc<Device>,
+    layout: ViewLayout,
+    colour: Arc<Image>,
+    depth: Arc<Image>,
+    stored: Option<StoredDepthFilter>,
+    fused: bool,
+    slots: usize,
+}
+
+impl SceneBuilder {
+    /// The scene's meshes uploaded and its shaders built.
+    pub fn build(&self, scene: &Scene) -> Result<ScenePass> {
+        let limits = crate::render::device_limits::DeviceLimits::of(self.device.info());
+        crate::render::device_limits::check_scene(scene, &limits)?;
+        ScenePass::new(
+            &self.device,
+            &self.layout,
+            scene,
+            &self.colour,
+            &self.depth,
+            self.stored.as_ref(),
+            self.fused,
+            self.slots,
+        )
+    }
+}
+
 pub struct Renderer {
     scene: ScenePass,
+    /// Scenes added after the first (`add_scene`), index 1 and on.
+    more_scenes: Vec<ScenePass>,
+    builder: SceneBuilder,
     filter: Option<FilterPass>,
     present: PresentPass,
     copy: Option<CopyPass>,
     blit: BlitPass,
+    flash: Option<FlashPass>,
     recorder: Recorder,
     ring: FrameRing,
     colour: Arc<Image>,
@@ -242,16 +285,28 @@ impl Renderer {
         } else {
             None
         };
+        let builder = SceneBuilder {
+            device: device.clone(),
+            layout: layout.clone(),
+            colour: colour.clone(),
+            depth: depth.clone(),
+            stored: stored.clone(),
+            fused,
+            slots: in_flight,
+        };
         let mut recorder = Recorder::new(device);
         device.submit_and_wait(|cmd| {
             recorder.record(cmd, None, vec![clear_display_step(device, &display)])
         })?;
         Ok(Renderer {
             scene: scene_pass,
+            more_scenes: Vec::new(),
+            builder,
             filter,
             present,
             copy,
             blit: BlitPass::new(device, &display),
+            flash: None,
             recorder,
             ring: FrameRing::new(device, in_flight)?,
             colour,
@@ -278,7 +333,12 @@ impl Renderer {
     ) -> Result<FrameTimes> {
         let start = Instant::now();
         let frame = self.begin()?;
-        self.submit(&frame, Some(FrameWork { only_plane, time_s }), None)?;
+        let work = FrameWork {
+            only_plane,
+            time_s,
+            ..FrameWork::default()
+        };
+        self.submit(&frame, Some(work), None)?;
         let timings = self.ring.wait(frame.slot)?;
         let mut t = FrameTimes::from_timings(&timings);
         t.cpu_ms = start.elapsed().as_secs_f64() * 1e3;
@@ -307,16 +367,34 @@ impl Renderer {
         onscreen: Option<Onscreen>,
     ) -> Result<()> {
         let slot = frame.slot;
+        let scene = match work.map_or(0, |w| w.scene) {
+            0 => &mut self.scene,
+            i => self
+                .more_scenes
+                .get_mut(i - 1)
+                .with_context(|| format!("no scene {i}"))?,
+        };
         if let Some(t) = work.and_then(|w| w.time_s) {
-            self.scene.set_time(slot, t)?;
+            scene.set_time(slot, t)?;
         }
+        let scene = &*scene;
         let mut steps: Vec<Step<'_>> = Vec::new();
         if let Some(w) = work {
-            steps.extend(self.scene.steps(slot));
+            steps.extend(scene.steps(slot));
             if let Some(f) = &self.filter {
                 steps.extend(f.steps());
             }
             steps.extend(self.present.steps(w.only_plane));
+            // A blank frame costs what a frame of its scene costs (so the
+            // pacer's render budget holds for the stimulus after it, and
+            // the scene's first draw is done before it is shown), then
+            // shows black.
+            if w.blank {
+                steps.push(clear_display_step(&self.device, &self.display));
+            }
+            if let Some(f) = &self.flash {
+                steps.extend(f.steps(w.flash_white));
+            }
             if let Some(c) = &self.copy {
                 steps.extend(c.steps());
             }
@@ -413,6 +491,25 @@ impl Renderer {
             .readback_all(self.recorder.state(&self.depth))
             .context("reading depth back")?;
         Ok(crate::gpu::buffer::f32s_from_bytes(&bytes))
+    }
+
+    /// Builds scene passes for this renderer, on any thread.
+    pub fn scene_builder(&self) -> SceneBuilder {
+        self.builder.clone()
+    }
+
+    /// A scene built by `scene_builder` (its uploads done), from now on
+    /// drawn by frames whose `FrameWork::scene` is the index returned.
+    pub fn add_scene(&mut self, pass: ScenePass) -> usize {
+        self.more_scenes.push(pass);
+        self.more_scenes.len()
+    }
+
+    /// A patch of the display image (monitor pixels) written white or black
+    /// on every frame after this (`FrameWork::flash_white`), for a photodiode.
+    pub fn set_flash(&mut self, origin: [u32; 2], size: [u32; 2]) -> Result<()> {
+        self.flash = Some(FlashPass::new(&self.device, &self.display, origin, size)?);
+        Ok(())
     }
 
     /// The monitor image of the last frame: RGB codes, row-major.
