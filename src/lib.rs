@@ -1,5 +1,6 @@
 //! Dioptra: a renderer for multi-focal-plane stereo displays (Akeley 2004).
 
+pub mod align;
 pub mod bench;
 pub mod calibration;
 pub mod cli;
@@ -10,6 +11,7 @@ pub mod gpu;
 pub mod input_file;
 pub mod optics;
 pub mod passes;
+pub mod pattern;
 pub mod plot_font;
 pub mod render;
 pub mod scene;

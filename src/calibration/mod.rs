@@ -1,11 +1,16 @@
 //! The display's calibration: monitor, eyes, image planes, tiles and intensity,
 //! read from TOML and validated. Pure data and geometry: no GPU here.
 
+pub mod edit;
 pub mod error;
 pub mod file;
+pub mod gains;
 pub mod homography;
+pub mod readings;
 pub mod summary;
 pub mod tile;
+pub mod transfer_fit;
+pub mod transfer_plot;
 
 pub use error::CalibrationError;
 pub use homography::Homography;

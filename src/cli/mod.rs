@@ -1,6 +1,7 @@
 //! Command-line interface: one file per command.
 
 pub mod bench;
+pub mod calibrate;
 pub mod calibration;
 pub mod decompose;
 pub mod info;
@@ -31,6 +32,9 @@ pub enum Command {
     /// Calibration files.
     #[command(subcommand)]
     Calibration(calibration::CalibrationCommand),
+    /// Make a calibration from measurements: transfer tables, gains.
+    #[command(subcommand)]
+    Calibrate(calibrate::CalibrateCommand),
     /// Render offscreen: display.png, layers/*.png and timing.json.
     Render(render::RenderArgs),
     /// The Vulkan devices, their limits and present-timing extensions.
@@ -54,6 +58,7 @@ pub fn run(cli: Cli) -> anyhow::Result<()> {
     match cli.command {
         Command::Weights(a) => weights::run(&a),
         Command::Calibration(c) => calibration::run(&c),
+        Command::Calibrate(c) => calibrate::run(&c),
         Command::Render(a) => render::run(&a),
         Command::Info => info::run(),
         Command::Run(a) => run::run(&a),

@@ -39,8 +39,64 @@ pub struct RenderArgs {
     /// Pick the Vulkan device whose name contains this.
     #[arg(long)]
     pub device: Option<String>,
+    /// A calibration pattern instead of a scene (src/pattern/): grid, cross,
+    /// nonius, checker, plane-id, dots or flat:CODE, with `?key=value&...`.
+    #[arg(long, conflicts_with_all = ["scene", "filter", "placement", "layer_format"])]
+    pub pattern: Option<String>,
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// `--pattern`: the pattern's layers through the present pass alone; writes
+/// `display.png`, `layers/<eye>-<plane>.png` and `pattern.json`, all or nothing.
+fn render_pattern(a: &RenderArgs, pattern: &str) -> anyhow::Result<()> {
+    use crate::calibration::EYE_NAMES;
+    use crate::render::headless::{display_png, layer_png};
+    use anyhow::Context;
+    let pattern: crate::pattern::Pattern = pattern.parse()?;
+    crate::render::output::check_writable(&a.out).context("--out")?;
+    let cal = super::load_calibration(a.calibration.as_ref())?;
+    let layers = pattern.layers(&cal)?;
+    let ctx = crate::gpu::context::GpuContext::new(&ContextOptions::from_env(a.device.clone()))?;
+    let options = RenderOptions {
+        filter: None,
+        layer_format: LayerFormat::F32,
+        views_per_pass: a.views_per_pass,
+        present: a.present,
+        ..RenderOptions::default()
+    };
+    let (display, t) = {
+        let mut r =
+            crate::render::renderer::Renderer::for_layers(&ctx.device, &cal, &layers, options)?;
+        let t = r.frame()?;
+        (r.read_display()?, t)
+    };
+    ctx.check_validation()?;
+    let mut set = crate::render::output::OutputSet::new(&a.out)?;
+    set.add("display.png", display_png(&cal, &display)?);
+    let n = cal.planes.len();
+    for (l, tile) in (0..2 * n).map(|l| (l, cal.tile(l / n, l % n))) {
+        set.add(
+            &format!("layers/{}-{}.png", EYE_NAMES[l / n], cal.planes[l % n].name),
+            layer_png(&layers, l, tile.layer_size())?,
+        );
+    }
+    let info = serde_json::json!({
+        "pattern": pattern.spec,
+        "calibration": std::fs::canonicalize(&cal.origin).map(|p| p.display().to_string()).unwrap_or_else(|_| cal.origin.clone()),
+        "device": ctx.device.info().name,
+        "present_ms": t.present_ms,
+    });
+    set.add("pattern.json", serde_json::to_vec_pretty(&info)?);
+    set.commit()?;
+    println!(
+        "{} through {}; present {:.2} ms; wrote {}",
+        pattern.describe(&cal),
+        cal.name,
+        t.present_ms,
+        a.out.display()
+    );
+    Ok(())
 }
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -175,6 +231,9 @@ pub fn run(a: &RenderArgs) -> anyhow::Result<()> {
         present: a.present,
         frames_in_flight: 1,
     };
+    if let Some(p) = &a.pattern {
+        return render_pattern(a, p);
+    }
     if a.filter.optimal {
         return render_optimal(a, options);
     }

@@ -75,6 +75,9 @@ pub struct RunArgs {
     /// Run on a surface that shows fewer bits per channel than the monitor has.
     #[arg(long)]
     pub allow_lower_depth: bool,
+    /// Show a calibration pattern instead of the scene (see `dioptra render --pattern`).
+    #[arg(long, conflicts_with = "scene")]
+    pub pattern: Option<String>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -141,6 +144,14 @@ pub fn run(a: &RunArgs) -> Result<()> {
     };
     let cal = super::load_calibration(a.calibration.as_ref())?;
     let scene = crate::scene::load_scene(&a.scene)?;
+    let pattern = match &a.pattern {
+        Some(p) => {
+            let p: crate::pattern::Pattern = p.parse()?;
+            p.check(&cal)?;
+            Some(p)
+        }
+        None => None,
+    };
     if let Some(hz) = a.refresh_hz {
         if !(hz.is_finite() && hz > 0.0) {
             bail!("--refresh-hz: must be > 0, got {hz}");
@@ -220,7 +231,17 @@ pub fn run(a: &RunArgs) -> Result<()> {
             present: a.present,
             frames_in_flight: a.frames_in_flight as usize,
         };
-        let renderer = Renderer::new(&ctx.device, &cal, &scene, options)?;
+        let renderer = match &pattern {
+            // Drawn through the calibration as shown (its depth included).
+            Some(p) => {
+                let options = RenderOptions {
+                    layer_format: LayerFormat::F32,
+                    ..options
+                };
+                Renderer::for_layers(&ctx.device, &cal, &p.layers(&cal)?, options)?
+            }
+            None => Renderer::new(&ctx.device, &cal, &scene, options)?,
+        };
         let size = events.size.map(|s| [s.width, s.height]).unwrap_or([1, 1]);
         let feedback = PresentationFeedback::new(window.as_ref())?;
         let feedback_kind = if feedback.is_some() {

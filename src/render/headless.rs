@@ -115,6 +115,42 @@ pub fn png_gray16(width: u32, height: u32, v: &[u16]) -> Result<Vec<u8>> {
     Ok(out)
 }
 
+/// `display.png`: 8-bit codes, or above 8 bits a 16-bit PNG of the codes
+/// scaled to the full range.
+pub fn display_png(cal: &Calibration, display: &[[u16; 3]]) -> Result<Vec<u8>> {
+    let (w, h) = (cal.monitor.width_px, cal.monitor.height_px);
+    if cal.monitor.bits_per_channel <= 8 {
+        let rgb: Vec<u8> = display
+            .iter()
+            .flat_map(|p| p.map(|c| c.min(255) as u8))
+            .collect();
+        png_rgb8(w, h, &rgb)
+    } else {
+        let max = ((1u32 << cal.monitor.bits_per_channel) - 1) as f64;
+        let rgb: Vec<u16> = display
+            .iter()
+            .flat_map(|p| p.map(|c| (c as f64 / max * 65535.0).round() as u16))
+            .collect();
+        png_rgb16(w, h, &rgb)
+    }
+}
+
+/// Layer `l`'s `size` rectangle as a 16-bit linear RGB PNG (clamped to 0..1).
+pub fn layer_png(layers: &Layers, l: usize, size: [u32; 2]) -> Result<Vec<u8>> {
+    let mut rgb = Vec::with_capacity((size[0] * size[1] * 3) as usize);
+    for y in 0..size[1] {
+        for x in 0..size[0] {
+            let t = layers.get(l, x, y);
+            rgb.extend(
+                t[..3]
+                    .iter()
+                    .map(|&v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16),
+            );
+        }
+    }
+    png_rgb16(size[0], size[1], &rgb)
+}
+
 /// `display.png`, `layers/<eye>-<plane>.png` (linear, 16-bit),
 /// `layers/<eye>-<plane>-depth.png` (millidiopters, 16-bit gray) and `timing.json`.
 pub fn write_outputs(
@@ -125,44 +161,15 @@ pub fn write_outputs(
     r: &Rendered,
 ) -> Result<()> {
     let mut set = OutputSet::new(out)?;
-    let (w, h) = (cal.monitor.width_px, cal.monitor.height_px);
-    let png = if cal.monitor.bits_per_channel <= 8 {
-        let rgb: Vec<u8> = r
-            .display
-            .iter()
-            .flat_map(|p| p.map(|c| c.min(255) as u8))
-            .collect();
-        png_rgb8(w, h, &rgb)?
-    } else {
-        // 16-bit PNG holding the codes scaled to the full range.
-        let max = ((1u32 << cal.monitor.bits_per_channel) - 1) as f64;
-        let rgb: Vec<u16> = r
-            .display
-            .iter()
-            .flat_map(|p| p.map(|c| (c as f64 / max * 65535.0).round() as u16))
-            .collect();
-        png_rgb16(w, h, &rgb)?
-    };
-    set.add("display.png", png);
+    set.add("display.png", display_png(cal, &r.display)?);
     let planes = cal.planes.len();
     for (l, size) in r.layer_sizes.iter().enumerate() {
-        let mut rgb = Vec::with_capacity((size[0] * size[1] * 3) as usize);
-        for y in 0..size[1] {
-            for x in 0..size[0] {
-                let t = r.layers.get(l, x, y);
-                rgb.extend(
-                    t[..3]
-                        .iter()
-                        .map(|&v| (v.clamp(0.0, 1.0) * 65535.0).round() as u16),
-                );
-            }
-        }
         let name = format!(
             "layers/{}-{}.png",
             EYE_NAMES[l / planes],
             cal.planes[l % planes].name
         );
-        set.add(&name, png_rgb16(size[0], size[1], &rgb)?);
+        set.add(&name, layer_png(&r.layers, l, *size)?);
         let name = format!(
             "layers/{}-{}-depth.png",
             EYE_NAMES[l / planes],

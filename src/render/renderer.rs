@@ -138,7 +138,8 @@ pub struct Onscreen {
 }
 
 pub struct Renderer {
-    scene: ScenePass,
+    /// None: the layers are given (`Renderer::for_layers`), not drawn.
+    scene: Option<ScenePass>,
     filter: Option<FilterPass>,
     present: PresentPass,
     copy: Option<CopyPass>,
@@ -161,10 +162,39 @@ impl Renderer {
         scene: &Scene,
         options: RenderOptions,
     ) -> Result<Self> {
+        Self::build(device, cal, Some(scene), options)
+    }
+
+    /// A renderer whose every frame is the present pass over `layers`
+    /// (e.g. a calibration pattern, src/pattern/): no scene pass, no filter.
+    pub fn for_layers(
+        device: &Arc<Device>,
+        cal: &Calibration,
+        layers: &Layers,
+        options: RenderOptions,
+    ) -> Result<Self> {
+        let options = RenderOptions {
+            placement: Placement::Fused,
+            with_copy: false,
+            ..options
+        };
+        let mut r = Self::build(device, cal, None, options)?;
+        r.present_layers(layers)?;
+        Ok(r)
+    }
+
+    fn build(
+        device: &Arc<Device>,
+        cal: &Calibration,
+        scene: Option<&Scene>,
+        options: RenderOptions,
+    ) -> Result<Self> {
         // Before any image is made.
         let limits = crate::render::device_limits::DeviceLimits::of(device.info());
         crate::render::device_limits::check(cal, &limits, &options)?;
-        crate::render::device_limits::check_scene(scene, &limits)?;
+        if let Some(scene) = scene {
+            crate::render::device_limits::check_scene(scene, &limits)?;
+        }
         let device_max = device.info().max_multiview_view_count as usize;
         let max_views = options
             .views_per_pass
@@ -215,17 +245,21 @@ impl Renderer {
         let stored: Option<StoredDepthFilter> = options.filter.map(|k| cal.stored_depth_filter(k));
         let fused = options.placement == Placement::Fused;
         let in_flight = options.frames_in_flight.max(1);
-        let scene_pass = ScenePass::new(
-            device,
-            &layout,
-            scene,
-            &colour,
-            &depth,
-            stored.as_ref(),
-            fused,
-            in_flight,
-        )?;
-        let filter = if fused {
+        let scene_pass = scene
+            .map(|scene| {
+                ScenePass::new(
+                    device,
+                    &layout,
+                    scene,
+                    &colour,
+                    &depth,
+                    stored.as_ref(),
+                    fused,
+                    in_flight,
+                )
+            })
+            .transpose()?;
+        let filter = if fused || scene.is_none() {
             None
         } else {
             Some(FilterPass::new(
@@ -307,12 +341,14 @@ impl Renderer {
         onscreen: Option<Onscreen>,
     ) -> Result<()> {
         let slot = frame.slot;
-        if let Some(t) = work.and_then(|w| w.time_s) {
-            self.scene.set_time(slot, t)?;
+        if let (Some(t), Some(scene)) = (work.and_then(|w| w.time_s), self.scene.as_mut()) {
+            scene.set_time(slot, t)?;
         }
         let mut steps: Vec<Step<'_>> = Vec::new();
         if let Some(w) = work {
-            steps.extend(self.scene.steps(slot));
+            if let Some(scene) = &self.scene {
+                steps.extend(scene.steps(slot));
+            }
             if let Some(f) = &self.filter {
                 steps.extend(f.steps());
             }
@@ -441,22 +477,22 @@ impl Renderer {
 
     /// The scene pass's fragment shader has a texture path.
     pub fn scene_textured(&self) -> bool {
-        self.scene.textured()
+        self.scene.as_ref().is_some_and(|s| s.textured())
     }
 
     /// The optional paths the scene pass's fragment shader was built with.
     pub fn scene_variant(&self) -> crate::passes::scene_pass::SceneVariant {
-        self.scene.variant()
+        self.scene.as_ref().map(|s| s.variant()).unwrap_or_default()
     }
 
     /// Texture images the scene pass uploaded (0: no image, sampler or set).
     pub fn scene_texture_images(&self) -> usize {
-        self.scene.texture_images()
+        self.scene.as_ref().map_or(0, |s| s.texture_images())
     }
 
     /// The scene pass uploads object transforms each frame.
     pub fn scene_animated(&self) -> bool {
-        self.scene.animated()
+        self.scene.as_ref().is_some_and(|s| s.animated())
     }
 
     pub fn device(&self) -> &Arc<Device> {
