@@ -75,8 +75,8 @@ fn write_csv(path: &Path, rows: &[(u32, f64)]) {
 
 /// Known gamma and black level back within stated tolerances, over 20
 /// noise draws and three laws: gamma ± 0.03, black ± 0.06 (cd/m²), white ±
-/// 0.5 %. (With 16 codes × 3 readings at this noise, the spread over seeds
-/// is about a quarter of each.)
+/// 0.5 %. (With 16 codes × 3 readings at this noise the worst of the 60
+/// fits was gamma 0.007, black 0.026, white 0.29 % off.)
 #[test]
 fn power_law_parameters_come_back_from_noisy_readings() {
     let laws = [
@@ -164,7 +164,7 @@ fn non_monotone_within_noise_is_smoothed_beyond_it_is_an_error() {
 
     let mut bad = synthetic(law, 3, 3);
     for row in bad.iter_mut().filter(|row| row.0 == 136) {
-        row.1 *= 0.8; // 20 % low: a reading of the wrong patch
+        row.1 *= 0.6; // 40 % low, under code 119: a reading of the wrong patch
     }
     let e = fit("r.csv", &bad, 255).unwrap_err();
     assert_eq!(
@@ -250,8 +250,12 @@ fn the_written_table_passes_calibration_check() {
         d.join("near.csv").to_str().unwrap(),
         "--plot",
         d.join("near.png").to_str().unwrap(),
+        "--json",
     ]));
-    assert!(out.contains("gamma 2.4"), "{out}");
+    let report: serde_json::Value = serde_json::from_str(&out).unwrap();
+    let gamma = report["power_law"]["gamma"].as_f64().unwrap();
+    assert!((gamma - 2.4).abs() < 0.03, "{out}");
+    assert_eq!(report["table"].as_array().unwrap().len(), 256);
     let png = std::fs::read(d.join("near.png")).unwrap();
     assert_eq!(&png[1..4], b"PNG");
 

@@ -1,7 +1,11 @@
 //! From photometer readings to a transfer table (`dioptra calibrate
 //! transfer`): a power law with a black level, L(c) = black + (white −
-//! black) · (c / top)^gamma, fitted by least squares (for each gamma the
-//! other two are linear; gamma by a scan and golden-section refinement), and
+//! black) · (c / top)^gamma, fitted by weighted least squares (for each
+//! gamma the other two are linear; gamma by a scan and golden-section
+//! refinement). A photometer's error grows with the light (a fraction of
+//! the reading, over a floor), so each reading is weighted by
+//! 1 / (L + 1 % of the range)², L from a first, unweighted fit: unweighted,
+//! the bright readings' noise would set the black level. And
 //! a monotone interpolant through the readings: the mean at each code made
 //! monotone by isotonic regression (pool adjacent violators, weighted by the
 //! number of readings), then PCHIP (Fritsch–Carlson), which keeps monotone
@@ -15,6 +19,7 @@
 //! isotonic fit is non-monotone beyond noise: an error, not a smoothed table.
 
 use super::readings::{ReadingsError, ReadingsProblem};
+use std::ops::Add;
 
 pub const MIN_READINGS: usize = 5;
 /// How many standard errors a mean may sit off the monotone fit.
@@ -57,31 +62,49 @@ pub struct CodeMean {
     pub monotone: f64,
 }
 
-/// Least squares of `lum` on (x^gamma, 1): (black, white, sum of squares).
-fn linear_at(gamma: f64, xs: &[f64], lum: &[f64]) -> (f64, f64, f64) {
+/// Weighted least squares of `lum` on (x^gamma, 1): (black, white, weighted
+/// sum of squares).
+fn linear_at(gamma: f64, xs: &[f64], lum: &[f64], w: &[f64]) -> (f64, f64, f64) {
     let f: Vec<f64> = xs.iter().map(|x| x.powf(gamma)).collect();
-    let n = f.len() as f64;
-    let (mf, ml) = (f.iter().sum::<f64>() / n, lum.iter().sum::<f64>() / n);
+    let sw: f64 = w.iter().sum();
+    let mf = f.iter().zip(w).map(|(a, w)| a * w).sum::<f64>() / sw;
+    let ml = lum.iter().zip(w).map(|(a, w)| a * w).sum::<f64>() / sw;
     let (mut sff, mut sfl) = (0.0, 0.0);
-    for (a, b) in f.iter().zip(lum) {
-        sff += (a - mf) * (a - mf);
-        sfl += (a - mf) * (b - ml);
+    for ((a, b), w) in f.iter().zip(lum).zip(w) {
+        sff += w * (a - mf) * (a - mf);
+        sfl += w * (a - mf) * (b - ml);
     }
     let slope = if sff > 0.0 { sfl / sff } else { 0.0 };
     let black = ml - slope * mf;
     let ss = f
         .iter()
         .zip(lum)
-        .map(|(a, b)| (b - black - slope * a).powi(2))
+        .zip(w)
+        .map(|((a, b), w)| w * (b - black - slope * a).powi(2))
         .sum();
     (black, black + slope, ss)
 }
 
 /// The power law with black level that fits `readings` best.
 pub fn fit_power_law(readings: &[(u32, f64)], top: u32) -> PowerLaw {
+    let first = fit_weighted(readings, top, &vec![1.0; readings.len()]);
+    let floor = 0.01 * (first.white - first.black).abs().max(f64::MIN_POSITIVE);
+    let w: Vec<f64> = readings
+        .iter()
+        .map(|&(c, _)| {
+            1.0 / (first.luminance(c as f64, top) - first.black)
+                .max(0.0)
+                .add(floor)
+                .powi(2)
+        })
+        .collect();
+    fit_weighted(readings, top, &w)
+}
+
+fn fit_weighted(readings: &[(u32, f64)], top: u32, w: &[f64]) -> PowerLaw {
     let xs: Vec<f64> = readings.iter().map(|r| r.0 as f64 / top as f64).collect();
     let lum: Vec<f64> = readings.iter().map(|r| r.1).collect();
-    let cost = |g: f64| linear_at(g, &xs, &lum).2;
+    let cost = |g: f64| linear_at(g, &xs, &lum, w).2;
     // A scan, then golden section around the best point.
     let grid: Vec<f64> = (0..=116).map(|i| 0.2 + 0.05 * i as f64).collect();
     let best = grid
@@ -100,7 +123,7 @@ pub fn fit_power_law(readings: &[(u32, f64)], top: u32) -> PowerLaw {
         }
     }
     let gamma = (lo + hi) / 2.0;
-    let (black, white, _) = linear_at(gamma, &xs, &lum);
+    let (black, white, _) = linear_at(gamma, &xs, &lum, w);
     PowerLaw {
         gamma,
         black,

@@ -3,7 +3,9 @@
 //! eye's planes along a visual line (the mean of the 8x8 dither tile holding
 //! the line on each plane), reproduces the single-plane radiance within the
 //! optics core's bound (`PlaneEncoder::error_bound`, the mean of one dither
-//! tile per plane) plus the rgba16f rounding of each layer value (2^-11).
+//! tile per plane) plus the rgba16f rounding of each layer value: one ulp,
+//! 2^-10 relative, since a colour attachment may round toward zero (lavapipe
+//! stores 0.6 as 0.5996094, not the nearer 0.6000977), not half an ulp.
 
 use super::{options, Check, Gpu};
 use crate::calibration::{Calibration, View};
@@ -91,7 +93,7 @@ fn run(gpu: &mut Gpu, cal: &Calibration) -> Result<Check> {
                     let wi = w.weight(v.plane);
                     sum += mean;
                     let l = radiance as f64;
-                    bound += enc.error_bound(l, wi) + wi * l * f64::powi(2.0, -11);
+                    bound += enc.error_bound(l, wi) + wi * l * f64::powi(2.0, -10);
                 }
                 if !inside {
                     problems.push(format!(
