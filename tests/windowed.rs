@@ -417,3 +417,72 @@ fn a_compositor_that_dies_ends_the_run_with_one_line() {
     assert_eq!(s["per_frame"].as_array().unwrap().len() as u64, frames);
     std::fs::remove_file(&path).ok();
 }
+
+/// `run --pattern` (src/pattern/): the pattern's layers go through the
+/// present pass every frame, with no scene pass, validation clean.
+#[test]
+fn a_pattern_runs_under_a_compositor() {
+    let w = Weston::start("pattern");
+    let path = temp("pattern");
+    let s = stats(
+        &w.run(&[
+            "--calibration",
+            &laptop(),
+            "--pattern",
+            "grid?line_arcmin=10",
+            "--frames",
+            "30",
+            "--stats",
+            path.to_str().unwrap(),
+        ]),
+        &path,
+    );
+    assert_eq!(s["frames"], 30);
+    std::fs::remove_file(&path).ok();
+}
+
+/// `run --pattern flat --levels ... --log`: one row per level, in order,
+/// each held for the hold from when it was first shown (the compositor's
+/// times), so photometer readings can be matched to the codes.
+#[test]
+fn levels_are_logged_with_when_each_was_shown() {
+    let w = Weston::start("levels");
+    let log = temp("levels").with_extension("csv");
+    let o = w.run(&[
+        "--calibration",
+        &laptop(),
+        "--pattern",
+        "flat:0?eye=left&plane=mid",
+        "--levels",
+        "0:255:85",
+        "--hold-ms",
+        "200",
+        "--log",
+        log.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let text = std::fs::read_to_string(&log).unwrap();
+    let rows: Vec<Vec<String>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    let codes: Vec<&str> = rows.iter().map(|r| r[0].as_str()).collect();
+    assert_eq!(codes, ["0", "85", "170", "255"], "{text}");
+    let shown: Vec<f64> = rows.iter().map(|r| r[3].parse().unwrap()).collect();
+    let frames: Vec<u64> = rows.iter().map(|r| r[1].parse().unwrap()).collect();
+    for i in 1..rows.len() {
+        assert!(frames[i] > frames[i - 1], "{text}");
+        // The hold, then the next level's way to the screen: the
+        // compositor's word that the hold is over (a refresh late), the
+        // frames already in flight and the pacer's lead, its own frame: 3
+        // to 4 of Weston's 25 ms refreshes here, at most 6 allowed.
+        let gap = shown[i] - shown[i - 1];
+        assert!(
+            gap >= 0.2 && gap < 0.2 + 6.0 * 0.026,
+            "level {i} shown {gap:.3} s after the one before: {text}"
+        );
+    }
+    assert!(rows.iter().all(|r| r[4] == "true"), "{text}");
+    std::fs::remove_file(&log).ok();
+}

@@ -78,6 +78,16 @@ pub struct RunArgs {
     /// Show a calibration pattern instead of the scene (see `dioptra render --pattern`).
     #[arg(long, conflicts_with = "scene")]
     pub pattern: Option<String>,
+    /// With `--pattern flat:CODE`: step through these codes, FIRST:LAST:STEP
+    /// (photometry; the run ends after the last one's hold).
+    #[arg(long, requires = "pattern")]
+    pub levels: Option<String>,
+    /// How long each of `--levels` is held (ms).
+    #[arg(long, default_value_t = 1000, requires = "levels")]
+    pub hold_ms: u64,
+    /// With `--levels`: a CSV row per level, with when it was first shown.
+    #[arg(long, requires = "levels")]
+    pub log: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -131,6 +141,9 @@ pub fn run(a: &RunArgs) -> Result<()> {
     if let Some(p) = &a.stats {
         crate::render::output::check_file_writable(p).context("--stats")?;
     }
+    if let Some(p) = &a.log {
+        crate::render::output::check_file_writable(p).context("--log")?;
+    }
     let mut sync: Option<Box<dyn Write>> = match &a.sync_out {
         None => None,
         Some(p) if p.as_os_str() == "-" => Some(Box::new(std::io::stdout())),
@@ -152,6 +165,32 @@ pub fn run(a: &RunArgs) -> Result<()> {
         }
         None => None,
     };
+    // Photometry: the flat pattern at each level in turn.
+    let levels = match (&a.levels, &pattern) {
+        (Some(l), Some(p)) => {
+            let l: crate::pattern::levels::Levels = l.parse().map_err(anyhow::Error::msg)?;
+            if !matches!(p.kind, crate::pattern::PatternKind::Flat(_)) {
+                bail!("--levels: needs --pattern flat:CODE (the code is replaced by each level)");
+            }
+            let patterns: Vec<crate::pattern::Pattern> = l
+                .codes
+                .iter()
+                .map(|&c| crate::pattern::Pattern {
+                    kind: crate::pattern::PatternKind::Flat(c),
+                    ..p.clone()
+                })
+                .collect();
+            for q in &patterns {
+                q.check(&cal)?;
+            }
+            if a.hold_ms == 0 {
+                bail!("--hold-ms 0: must be at least 1");
+            }
+            Some(patterns)
+        }
+        _ => None,
+    };
+    let pattern = levels.as_ref().map(|l| l[0].clone()).or(pattern);
     if let Some(hz) = a.refresh_hz {
         if !(hz.is_finite() && hz > 0.0) {
             bail!("--refresh-hz: must be > 0, got {hz}");
@@ -265,6 +304,13 @@ pub fn run(a: &RunArgs) -> Result<()> {
         });
         let planes = a.sequential.then_some(cal.planes.len());
         let mut records = Vec::new();
+        // --levels: the level shown, until when (its first frame's shown
+        // time plus the hold: a photometer needs the whole hold on screen),
+        // and the first frame of each.
+        let hold_ns = a.hold_ms * 1_000_000;
+        let mut level = (0usize, u64::MAX);
+        let mut level_frames: Vec<(u32, u64)> = Vec::new();
+        let mut level_shown: Vec<(u32, u64, u64, bool)> = Vec::new();
         let mut frame_loop = FrameLoop::default();
         frame_loop.unpaced = a.unpaced;
         // A failure mid-run ends the run with one line, after the statistics
@@ -283,6 +329,21 @@ pub fn run(a: &RunArgs) -> Result<()> {
                     bail!(e);
                 }
                 let frame = records.len() as u64 + frame_loop.pending() as u64;
+                if let Some(l) = &levels {
+                    if level_frames.is_empty() {
+                        level_frames.push((code_of(&l[0]), frame));
+                    } else if clock.now_ns() >= level.1 {
+                        level.0 += 1;
+                        if level.0 == l.len() {
+                            break;
+                        }
+                        presenter
+                            .renderer
+                            .replace_layers(&l[level.0].layers(&cal)?)?;
+                        level_frames.push((code_of(&l[level.0]), frame));
+                        level.1 = u64::MAX;
+                    }
+                }
                 presenter.period_ns = pacer.period_ns();
                 if (frame as u32) < a.resize_storm {
                     let k = frame as u32;
@@ -335,11 +396,18 @@ pub fn run(a: &RunArgs) -> Result<()> {
                             missed + rec.missed as u64
                         );
                     }
+                    if let Some(&(code, f)) = level_frames.iter().find(|l| l.1 == rec.index) {
+                        level_shown.push((code, f, rec.shown_ns, rec.observed));
+                        level.1 = rec.shown_ns + hold_ns;
+                    }
                     records.push(rec);
                 }
             }
             Ok(())
         })();
+        if let (Some(path), true) = (&a.log, outcome.is_ok()) {
+            write_level_log(path, &level_shown)?;
+        }
 
         if a.hud {
             eprintln!();
@@ -377,4 +445,29 @@ pub fn run(a: &RunArgs) -> Result<()> {
     let _ = clock.now_ns();
     drop(records);
     ctx.check_validation()
+}
+
+fn code_of(p: &crate::pattern::Pattern) -> u32 {
+    match p.kind {
+        crate::pattern::PatternKind::Flat(c) => c,
+        _ => unreachable!("levels are flat patterns"),
+    }
+}
+
+/// `--log`: a row per level: its code, the first frame that showed it, when
+/// that frame was shown (ns on the run's monotonic clock, as `--stats`
+/// gives frame times, and seconds after the first level), and whether the
+/// compositor reported that time (`observed`) or it was inferred.
+fn write_level_log(path: &std::path::Path, rows: &[(u32, u64, u64, bool)]) -> Result<()> {
+    let t0 = rows.first().map_or(0, |r| r.2);
+    let mut s = String::from("code,frame,shown_ns,shown_s,observed\n");
+    for &(code, frame, at, observed) in rows {
+        s.push_str(&format!(
+            "{code},{frame},{at},{:.6},{observed}\n",
+            (at as f64 - t0 as f64) / 1e9
+        ));
+    }
+    let tmp = path.with_extension("partial");
+    std::fs::write(&tmp, s).with_context(|| format!("--log: {}: cannot write", tmp.display()))?;
+    std::fs::rename(&tmp, path).with_context(|| format!("--log: {}: cannot write", path.display()))
 }

@@ -11,6 +11,7 @@
 pub mod checker;
 pub mod dots;
 pub mod flat;
+pub mod levels;
 pub mod lines;
 pub mod plane_id;
 pub mod view;

@@ -386,10 +386,10 @@ impl Renderer {
         self.ring.wait_all()
     }
 
-    /// Replaces the layers with `layers` (e.g. a decomposition's, same
-    /// extent and count) and runs the present pass alone over them; the
-    /// display image then shows exactly those layers.
-    pub fn present_layers(&mut self, layers: &Layers) -> Result<FrameTimes> {
+    /// Replaces the layers with `layers` (same extent and count) after the
+    /// frames in flight, for the frames that follow (a renderer made by
+    /// `for_layers` then shows them; one with a scene draws over them).
+    pub fn replace_layers(&mut self, layers: &Layers) -> Result<()> {
         if layers.extent != self.layout.extent || layers.count != self.layout.layers() {
             anyhow::bail!(
                 "present_layers: {} layers of {:?} given, the layout has {} of {:?}",
@@ -415,6 +415,14 @@ impl Renderer {
         self.ring.wait_all()?;
         self.colour.upload(&bytes, Access::ShaderRead)?;
         self.recorder.adopt(&self.colour, Access::ShaderRead);
+        Ok(())
+    }
+
+    /// Replaces the layers with `layers` (e.g. a decomposition's, same
+    /// extent and count) and runs the present pass alone over them; the
+    /// display image then shows exactly those layers.
+    pub fn present_layers(&mut self, layers: &Layers) -> Result<FrameTimes> {
+        self.replace_layers(layers)?;
         let start = Instant::now();
         let frame = self.begin()?;
         let steps = self.present.steps(None);
