@@ -3,6 +3,7 @@
 
 pub mod clock;
 pub mod driver;
+pub mod keys;
 pub mod pacer;
 pub mod presentation_time;
 pub mod sequential;
