@@ -486,3 +486,94 @@ fn levels_are_logged_with_when_each_was_shown() {
     assert!(rows.iter().all(|r| r[4] == "true"), "{text}");
     std::fs::remove_file(&log).ok();
 }
+
+/// `run --align --keys FILE`: a replayed session that shifts the left near
+/// tile by 3 px (with a fine step there and back) and saves writes a file
+/// that `calibration check` accepts, keeps its comments, and renders exactly
+/// as the same shift written by hand.
+#[test]
+fn a_replayed_alignment_saves_what_a_hand_edit_would() {
+    let w = Weston::start("align");
+    let dir = std::env::temp_dir().join(format!("dioptra-run-{}-align", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let tiny = std::fs::read_to_string(laptop()).unwrap();
+    let cal = dir.join("display.toml");
+    std::fs::write(&cal, format!("# my display, aligned by keys\n{tiny}")).unwrap();
+    let keys = dir.join("keys.txt");
+    std::fs::write(
+        &keys,
+        "# left near: 3 px right, save, quit\n0 Right\n1 Right\n2 Shift+Right\n2 Shift+Left\n3 Right\n5 s\n6 q\n",
+    )
+    .unwrap();
+    let o = w.run(&[
+        "--calibration",
+        cal.to_str().unwrap(),
+        "--align",
+        "--keys",
+        keys.to_str().unwrap(),
+        "--frames",
+        "300",
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("left near: shift (+3.0, +0.0) px"),
+        "{stderr}"
+    );
+    let saved = std::fs::read_to_string(&cal).unwrap();
+    assert!(
+        saved.starts_with("# my display, aligned by keys\n# A tiny layout"),
+        "{saved}"
+    );
+    let check = Command::new(env!("CARGO_BIN_EXE_dioptra"))
+        .args(["calibration", "check", cal.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
+
+    let hand = dir.join("hand.toml");
+    std::fs::write(
+        &hand,
+        tiny.replacen(
+            "size_px = [94, 44]\n",
+            "size_px = [94, 44]\nshift_px = [3.0, 0.0]\n",
+            1,
+        ),
+    )
+    .unwrap();
+    let render = |c: &Path, out: &str| {
+        let out = dir.join(out);
+        let o = Command::new(env!("CARGO_BIN_EXE_dioptra"))
+            .args([
+                "render",
+                "--calibration",
+                c.to_str().unwrap(),
+                "--pattern",
+                "grid",
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .env("DIOPTRA_VALIDATION", "1")
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read(out.join("display.png")).unwrap()
+    };
+    let (a, b) = (render(&cal, "by-keys"), render(&hand, "by-hand"));
+    assert!(
+        a == b,
+        "the saved alignment renders differently from the hand edit"
+    );
+    let unchanged = render(&laptop_path(), "unchanged");
+    assert!(a != unchanged, "the shift changed nothing");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn laptop_path() -> PathBuf {
+    PathBuf::from(laptop())
+}

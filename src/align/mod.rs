@@ -14,6 +14,7 @@
 
 pub mod detect;
 pub mod dlt;
+pub mod nudge;
 
 use crate::calibration::homography::Homography;
 use crate::calibration::Calibration;

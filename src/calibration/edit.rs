@@ -78,6 +78,80 @@ impl CalibrationEdit {
         Ok(())
     }
 
+    /// `tiles[i]`'s warp as written: its shift/scale/roll (absent keys are
+    /// no shift, scale 1, no roll), or its homography.
+    pub fn tile_start(&self, tile_entry: usize) -> crate::align::nudge::Start {
+        use crate::align::nudge::{Similarity, Start};
+        let t = self
+            .doc
+            .get("tiles")
+            .and_then(Item::as_array_of_tables)
+            .and_then(|a| a.get(tile_entry));
+        let num = |v: &Item| v.as_float().or_else(|| v.as_integer().map(|i| i as f64));
+        if let Some(h) = t.and_then(|t| t.get("homography")).and_then(Item::as_array) {
+            let mut rows = [[0.0; 3]; 3];
+            for (r, row) in h.iter().enumerate().take(3) {
+                for (c, v) in row.as_array().into_iter().flatten().enumerate().take(3) {
+                    rows[r][c] = v
+                        .as_float()
+                        .or_else(|| v.as_integer().map(|i| i as f64))
+                        .unwrap_or(0.0);
+                }
+            }
+            return Start::Homography(glam::DMat3::from_cols_array_2d(&rows).transpose());
+        }
+        let get = |k: &str| t.and_then(|t| t.get(k));
+        let shift = get("shift_px").and_then(Item::as_array).map(|a| {
+            let v: Vec<f64> = a
+                .iter()
+                .map(|x| {
+                    x.as_float()
+                        .or_else(|| x.as_integer().map(|i| i as f64))
+                        .unwrap_or(0.0)
+                })
+                .collect();
+            [
+                v.first().copied().unwrap_or(0.0),
+                v.get(1).copied().unwrap_or(0.0),
+            ]
+        });
+        Start::Similarity(Similarity {
+            shift: shift.unwrap_or([0.0; 2]),
+            scale: get("scale").and_then(num).unwrap_or(1.0),
+            roll_deg: get("roll_deg").and_then(num).unwrap_or(0.0),
+        })
+    }
+
+    /// `tiles[i]`'s `shift_px`, `scale`, `roll_deg` (keys at their defaults
+    /// are left out, or removed).
+    pub fn set_similarity(
+        &mut self,
+        tile_entry: usize,
+        s: crate::align::nudge::Similarity,
+    ) -> Result<(), CalibrationError> {
+        let t = self.table("tiles", tile_entry)?;
+        t.remove("homography");
+        if s.shift != [0.0, 0.0] {
+            let mut a = Array::new();
+            a.push(round(s.shift[0]));
+            a.push(round(s.shift[1]));
+            t["shift_px"] = value(a);
+        } else {
+            t.remove("shift_px");
+        }
+        if s.scale != 1.0 {
+            t["scale"] = value(round(s.scale));
+        } else {
+            t.remove("scale");
+        }
+        if s.roll_deg != 0.0 {
+            t["roll_deg"] = value(round(s.roll_deg));
+        } else {
+            t.remove("roll_deg");
+        }
+        Ok(())
+    }
+
     pub fn text(&self) -> String {
         self.doc.to_string()
     }

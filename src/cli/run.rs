@@ -88,6 +88,14 @@ pub struct RunArgs {
     /// With `--levels`: a CSV row per level, with when it was first shown.
     #[arg(long, requires = "levels")]
     pub log: Option<PathBuf>,
+    /// Interactive alignment of `--calibration FILE` over a pattern (default
+    /// grid): keys pick a tile and nudge it, `s` saves, `q` quits
+    /// (src/align/nudge.rs).
+    #[arg(long, requires = "calibration", conflicts_with_all = ["levels", "sequential"])]
+    pub align: bool,
+    /// Replay key presses from FILE (`<frame> <key>` lines; src/display/keys.rs).
+    #[arg(long, requires = "align")]
+    pub keys: Option<PathBuf>,
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -157,7 +165,28 @@ pub fn run(a: &RunArgs) -> Result<()> {
     };
     let cal = super::load_calibration(a.calibration.as_ref())?;
     let scene = crate::scene::load_scene(&a.scene)?;
-    let pattern = match &a.pattern {
+    // --align: the file's tiles as written, and the keys to replay, checked first.
+    let mut aligning = match (a.align, &a.calibration) {
+        (true, Some(path)) => {
+            let edit = crate::calibration::edit::CalibrationEdit::open(path)?;
+            let starts = (0..cal.tiles.len())
+                .map(|v| edit.tile_start(cal.tile_file_index[v]))
+                .collect();
+            let replay = match &a.keys {
+                Some(k) => Some(crate::display::keys::KeyReplay::new(
+                    crate::display::keys::load(k)?,
+                )),
+                None => None,
+            };
+            Some((edit, crate::align::nudge::Nudges::new(&cal, starts), replay))
+        }
+        _ => None,
+    };
+    let pattern_spec = a
+        .pattern
+        .clone()
+        .or_else(|| a.align.then(|| "grid".to_string()));
+    let pattern = match &pattern_spec {
         Some(p) => {
             let p: crate::pattern::Pattern = p.parse()?;
             p.check(&cal)?;
@@ -329,6 +358,37 @@ pub fn run(a: &RunArgs) -> Result<()> {
                     bail!(e);
                 }
                 let frame = records.len() as u64 + frame_loop.pending() as u64;
+                if let Some((edit, nudges, replay)) = aligning.as_mut() {
+                    let mut keys: Vec<crate::display::keys::Key> = events.keys.drain(..).collect();
+                    if let Some(r) = replay.as_mut() {
+                        keys.extend(r.due(frame));
+                    }
+                    let mut quit = false;
+                    for k in keys {
+                        match nudges.key(k) {
+                            crate::align::nudge::Action::None => {}
+                            crate::align::nudge::Action::Changed => {
+                                let c = nudges.apply(&cal).map_err(anyhow::Error::msg)?;
+                                presenter.renderer.set_tiles(&c);
+                                eprintln!("{}", nudges.hud(&cal));
+                            }
+                            crate::align::nudge::Action::Save => {
+                                save_nudges(edit, nudges, &cal)?;
+                                eprintln!("saved {}", a.calibration.as_ref().unwrap().display());
+                            }
+                            crate::align::nudge::Action::Quit => {
+                                quit = true;
+                                break;
+                            }
+                        }
+                    }
+                    if quit {
+                        if nudges.unsaved && ask_to_save(a.calibration.as_ref().unwrap()) {
+                            save_nudges(edit, nudges, &cal)?;
+                        }
+                        break;
+                    }
+                }
                 if let Some(l) = &levels {
                     if level_frames.is_empty() {
                         level_frames.push((code_of(&l[0]), frame));
@@ -470,4 +530,36 @@ fn write_level_log(path: &std::path::Path, rows: &[(u32, u64, u64, bool)]) -> Re
     let tmp = path.with_extension("partial");
     std::fs::write(&tmp, s).with_context(|| format!("--log: {}: cannot write", tmp.display()))?;
     std::fs::rename(&tmp, path).with_context(|| format!("--log: {}: cannot write", path.display()))
+}
+
+/// Writes every tile as nudged into the calibration (validated first).
+fn save_nudges(
+    edit: &mut crate::calibration::edit::CalibrationEdit,
+    nudges: &mut crate::align::nudge::Nudges,
+    cal: &crate::calibration::Calibration,
+) -> Result<()> {
+    use crate::align::nudge::Written;
+    for v in 0..cal.tiles.len() {
+        let entry = cal.tile_file_index[v];
+        match nudges.written(v) {
+            Written::Similarity(s) => edit.set_similarity(entry, s)?,
+            Written::Homography(_, _) => edit.set_homography(
+                entry,
+                crate::calibration::homography::rows_of(nudges.warp(cal, v)),
+            )?,
+        }
+    }
+    edit.save()?;
+    nudges.unsaved = false;
+    Ok(())
+}
+
+/// `q` with unsaved changes: asks on the terminal (no answer, or no
+/// terminal: not saved).
+fn ask_to_save(path: &std::path::Path) -> bool {
+    eprint!("{}: unsaved alignment; save it? [y/N] ", path.display());
+    let mut line = String::new();
+    let _ = std::io::stdin().read_line(&mut line);
+    eprintln!();
+    line.trim().eq_ignore_ascii_case("y")
 }

@@ -30,6 +30,10 @@ pub struct WindowEvents {
     pub close: bool,
     pub error: Option<String>,
     pub want: WindowWanted,
+    /// Keys pressed since the caller last took them (src/display/keys.rs).
+    pub keys: Vec<super::keys::Key>,
+    /// Whether Shift is held (winit reports modifiers apart from keys).
+    pub shift: bool,
 }
 
 #[derive(Default, Clone)]
@@ -103,6 +107,12 @@ impl ApplicationHandler for WindowEvents {
             WindowEvent::Resized(size) => {
                 self.size = Some(size);
                 self.resized = true;
+            }
+            WindowEvent::ModifiersChanged(m) => self.shift = m.state().shift_key(),
+            WindowEvent::KeyboardInput { event, .. } if event.state.is_pressed() => {
+                if let Some(k) = super::keys::Key::from_winit(&event.logical_key, self.shift) {
+                    self.keys.push(k);
+                }
             }
             _ => {}
         }

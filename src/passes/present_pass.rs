@@ -211,6 +211,12 @@ impl PresentPass {
     /// One step: the layers read, the display's tiles written; with
     /// `only_plane`, the other planes' tiles are written black (gain 0) for a
     /// time-multiplexed display.
+    /// New tile constants for the same layout (an alignment nudged: only
+    /// warps differ), used from the next frame recorded.
+    pub fn set_tiles(&mut self, cal: &Calibration) {
+        self.tiles = tile_params(cal);
+    }
+
     pub fn steps(&self, only_plane: Option<usize>) -> Vec<Step<'_>> {
         let display = match self.form {
             PresentForm::Fragment => Access::ColorAttachmentWrite,

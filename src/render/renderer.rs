@@ -437,6 +437,12 @@ impl Renderer {
         Ok(t)
     }
 
+    /// Tiles of `cal` (the layout's, with other warps) from the next frame
+    /// on: frames already recorded keep the ones they were recorded with.
+    pub fn set_tiles(&mut self, cal: &Calibration) {
+        self.present.set_tiles(cal);
+    }
+
     /// The weighted layers of the last frame, linear RGBA.
     pub fn read_layers(&self) -> Result<Layers> {
         let bytes = self
