@@ -577,3 +577,33 @@ fn a_replayed_alignment_saves_what_a_hand_edit_would() {
 fn laptop_path() -> PathBuf {
     PathBuf::from(laptop())
 }
+
+/// `run --align` with a bad keys file: one line naming the file and line,
+/// before any window, and the calibration as it was.
+#[test]
+fn a_bad_keys_file_is_one_line_and_changes_nothing() {
+    let w = Weston::start("badkeys");
+    let dir = std::env::temp_dir().join(format!("dioptra-run-{}-badkeys", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let cal = dir.join("display.toml");
+    std::fs::copy(laptop(), &cal).unwrap();
+    let before = std::fs::read(&cal).unwrap();
+    let keys = dir.join("keys.txt");
+    std::fs::write(&keys, "0 Right\n1 Sideways\n").unwrap();
+    let o = w.run(&[
+        "--calibration",
+        cal.to_str().unwrap(),
+        "--align",
+        "--keys",
+        keys.to_str().unwrap(),
+        "--frames",
+        "50",
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains(keys.to_str().unwrap()), "{stderr}");
+    assert_eq!(std::fs::read(&cal).unwrap(), before);
+    let _ = std::fs::remove_dir_all(&dir);
+}
