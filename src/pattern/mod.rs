@@ -150,7 +150,7 @@ impl FromStr for Pattern {
                     p.planes = Some(names);
                 }
                 "line_arcmin" => p.line_arcmin = number(0.01, 600.0)?,
-                "spacing_deg" => p.spacing_deg = number(0.01, 90.0)?,
+                "spacing_deg" => p.spacing_deg = number(0.05, 90.0)?,
                 "dot_arcmin" => p.dot_arcmin = number(0.01, 600.0)?,
                 "white" => {
                     p.white = match v {
