@@ -443,11 +443,17 @@ fn a_pattern_runs_under_a_compositor() {
 
 /// `run --pattern flat --levels ... --log`: one row per level, in order,
 /// each held for the hold from when it was first shown (the compositor's
-/// times), so photometer readings can be matched to the codes.
+/// times), so photometer readings can be matched to the codes. Checked
+/// against the run's own statistics: each row is its frame's record, and
+/// no level's first frame was started before the previous level had been
+/// on screen for the whole hold (how much longer the switch takes is the
+/// frames in flight and the machine's load: 3 to 4 of Weston's 25 ms
+/// refreshes on a quiet machine, not a property to test).
 #[test]
 fn levels_are_logged_with_when_each_was_shown() {
     let w = Weston::start("levels");
     let log = temp("levels").with_extension("csv");
+    let stats_path = temp("levels-stats");
     let o = w.run(&[
         "--calibration",
         &laptop(),
@@ -459,8 +465,10 @@ fn levels_are_logged_with_when_each_was_shown() {
         "200",
         "--log",
         log.to_str().unwrap(),
+        "--stats",
+        stats_path.to_str().unwrap(),
     ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s = stats(&o, &stats_path);
     let text = std::fs::read_to_string(&log).unwrap();
     let rows: Vec<Vec<String>> = text
         .lines()
@@ -469,22 +477,27 @@ fn levels_are_logged_with_when_each_was_shown() {
         .collect();
     let codes: Vec<&str> = rows.iter().map(|r| r[0].as_str()).collect();
     assert_eq!(codes, ["0", "85", "170", "255"], "{text}");
-    let shown: Vec<f64> = rows.iter().map(|r| r[3].parse().unwrap()).collect();
-    let frames: Vec<u64> = rows.iter().map(|r| r[1].parse().unwrap()).collect();
-    for i in 1..rows.len() {
-        assert!(frames[i] > frames[i - 1], "{text}");
-        // The hold, then the next level's way to the screen: the
-        // compositor's word that the hold is over (a refresh late), the
-        // frames already in flight and the pacer's lead, its own frame: 3
-        // to 4 of Weston's 25 ms refreshes here, at most 6 allowed.
-        let gap = shown[i] - shown[i - 1];
-        assert!(
-            gap >= 0.2 && gap < 0.2 + 6.0 * 0.026,
-            "level {i} shown {gap:.3} s after the one before: {text}"
-        );
+    let frames: Vec<usize> = rows.iter().map(|r| r[1].parse().unwrap()).collect();
+    let shown_ns: Vec<u64> = rows.iter().map(|r| r[2].parse().unwrap()).collect();
+    let per_frame = s["per_frame"].as_array().unwrap();
+    for (i, &f) in frames.iter().enumerate() {
+        let rec = &per_frame[f];
+        assert_eq!(rec["index"].as_u64(), Some(f as u64));
+        assert_eq!(rec["shown_ns"].as_u64(), Some(shown_ns[i]), "{text}");
+        assert_eq!(rec["observed"].as_bool(), Some(true), "{text}");
+        assert_eq!(rows[i][4], "true");
+        if i > 0 {
+            assert!(f > frames[i - 1], "{text}");
+            let held_until = shown_ns[i - 1] + 200_000_000;
+            assert!(
+                rec["wake_ns"].as_u64().unwrap() >= held_until,
+                "level {i}'s frame started {} ms into the previous level's hold: {text}",
+                (rec["wake_ns"].as_u64().unwrap() as f64 - shown_ns[i - 1] as f64) / 1e6
+            );
+        }
     }
-    assert!(rows.iter().all(|r| r[4] == "true"), "{text}");
     std::fs::remove_file(&log).ok();
+    std::fs::remove_file(&stats_path).ok();
 }
 
 /// `run --align --keys FILE`: a replayed session that shifts the left near
