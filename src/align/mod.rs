@@ -93,6 +93,17 @@ pub fn match_dots(
     let geo = ViewGeometry::new(cal, eye, plane);
     let r = pattern.dot_arcmin / 60.0 / 2.0;
     let dots = dots::dots_on_layer(&geo, pattern.spacing_deg, r);
+    if dots.len() < MIN_DOTS {
+        return Err(err(
+            name,
+            PhotoProblem::TooFewDots,
+            format!(
+                "the pattern {} puts only {} whole dots on this tile (at least {MIN_DOTS} are needed): a smaller spacing_deg",
+                pattern.spec,
+                dots.len()
+            ),
+        ));
+    }
     if spots.is_empty() {
         return Err(err(name, PhotoProblem::Blank, "no dots found".into()));
     }
