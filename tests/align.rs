@@ -16,7 +16,18 @@ const PATTERN: &str = "dots?spacing_deg=1.5&dot_arcmin=15";
 /// The camera: pixels per unit of tan(angle) (about 60 px per degree), size.
 const FOCAL_PX: f64 = 3438.0;
 const PHOTO: [usize; 2] = [1300, 700];
-const CAMERA_ROLL_DEG: f64 = 0.7;
+/// The camera of the reference tests: rolled, its principal point off centre.
+const CAMERA: Camera = Camera {
+    roll_deg: 0.7,
+    offset: [7.3, -4.1],
+};
+
+/// A pinhole camera at the eye: its roll about the line of sight, and its
+/// principal point's offset from the photo's centre (pixels).
+struct Camera {
+    roll_deg: f64,
+    offset: [f64; 2],
+}
 
 fn temp(name: &str) -> PathBuf {
     let d = std::env::temp_dir().join(format!("dioptra-align-{}-{name}", std::process::id()));
@@ -85,9 +96,15 @@ fn monitor_light(cal_path: &Path, cal: &Calibration, plane: usize, dir: &Path) -
 /// each photo pixel meets the plane, the layer point goes through the tile
 /// as the truth warps it, and the monitor is sampled there (bilinear),
 /// then blurred, vignetted, noised and speckled.
-fn photograph(cal: &Calibration, plane: usize, light: &[f64], seed: u64) -> Vec<f64> {
+fn photograph(
+    cal: &Calibration,
+    plane: usize,
+    light: &[f64],
+    seed: u64,
+    camera: &Camera,
+    warp: DMat3,
+) -> Vec<f64> {
     let tile = cal.tile(0, plane);
-    let warp = truth(plane).unwrap_or(DMat3::IDENTITY);
     let r = cal.planes[plane].rect; // relative to the eye
     let (right, down) = (r.lower_right - r.lower_left, r.lower_left - r.upper_left);
     let normal = right.cross(down);
@@ -97,8 +114,11 @@ fn photograph(cal: &Calibration, plane: usize, light: &[f64], seed: u64) -> Vec<
         cal.monitor.height_px as usize,
     );
     let (w, h) = (PHOTO[0], PHOTO[1]);
-    let (cx, cy) = (w as f64 / 2.0 + 7.3, h as f64 / 2.0 - 4.1);
-    let (s, c) = CAMERA_ROLL_DEG.to_radians().sin_cos();
+    let (cx, cy) = (
+        w as f64 / 2.0 + camera.offset[0],
+        h as f64 / 2.0 + camera.offset[1],
+    );
+    let (s, c) = camera.roll_deg.to_radians().sin_cos();
     let sample = |m: DVec2| -> f64 {
         let (x, y) = (m.x - 0.5, m.y - 0.5);
         let (x0, y0) = (x.floor(), y.floor());
@@ -202,11 +222,27 @@ fn save(path: &Path, img: &[f64]) {
 
 /// The three photos of the left eye through `cal_path`, with `edit` applied to plane `p`'s.
 fn photos(cal_path: &Path, dir: &Path, edit: impl Fn(usize, &mut Vec<f64>)) -> Vec<PathBuf> {
+    photos_by(
+        cal_path,
+        dir,
+        &CAMERA,
+        |p| truth(p).unwrap_or(DMat3::IDENTITY),
+        edit,
+    )
+}
+
+fn photos_by(
+    cal_path: &Path,
+    dir: &Path,
+    camera: &Camera,
+    warp: impl Fn(usize) -> DMat3,
+    edit: impl Fn(usize, &mut Vec<f64>),
+) -> Vec<PathBuf> {
     let cal = Calibration::load(cal_path).unwrap();
     (0..3)
         .map(|p| {
             let light = monitor_light(cal_path, &cal, p, dir);
-            let mut img = photograph(&cal, p, &light, 100 + p as u64);
+            let mut img = photograph(&cal, p, &light, 100 + p as u64, camera, warp(p));
             edit(p, &mut img);
             let path = dir.join(format!("{}.png", cal.planes[p].name));
             save(&path, &img);
@@ -276,6 +312,64 @@ fn recovers_each_tiles_misalignment_from_photos() {
     assert!(o.status.success());
 }
 
+/// `--camera-fov-deg`: with an upright, centred camera of known field of
+/// view every plane, the middle one too, is aligned to the dots' ideal
+/// directions.
+#[test]
+fn aligns_every_plane_to_ideal_directions_with_a_known_camera() {
+    let dir = temp("camera");
+    let cal_path = dir.join("display.toml");
+    std::fs::copy(laptop(), &cal_path).unwrap();
+    let mid =
+        DMat3::from_cols_array_2d(&[[1.002, 0.003, -1.2], [-0.003, 1.001, 2.1], [0.0, 1e-6, 1.0]])
+            .transpose();
+    let warp = |p: usize| truth(p).unwrap_or(mid);
+    let straight = Camera {
+        roll_deg: 0.0,
+        offset: [0.0, 0.0],
+    };
+    let shots = photos_by(&cal_path, &dir, &straight, warp, |_, _| {});
+    let list: Vec<&str> = shots.iter().map(|p| p.to_str().unwrap()).collect();
+    // The camera's horizontal field: its focal length over half the photo's width.
+    let fov = 2.0 * (PHOTO[0] as f64 / 2.0 / FOCAL_PX).atan().to_degrees();
+    let o = dioptra(&[
+        "calibrate",
+        "align",
+        "--eye",
+        "left",
+        "--photos",
+        &list.join(","),
+        "--camera-fov-deg",
+        &format!("{fov}"),
+        "--calibration",
+        cal_path.to_str().unwrap(),
+        "--pattern",
+        PATTERN,
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("left mid:"), "{stdout}");
+    let after = Calibration::load(&cal_path).unwrap();
+    for plane in 0..3 {
+        let tile = after.tile(0, plane);
+        let want = warp(plane);
+        let [w, h] = tile.size.map(|v| v as f64);
+        let mut ss = 0.0;
+        for j in 0..=10 {
+            for i in 0..=10 {
+                let q = DVec2::new(w * i as f64 / 10.0, h * j as f64 / 10.0);
+                ss += (tile.warp.apply(q) - apply(&want, q)).length_squared();
+            }
+        }
+        let rms = (ss / 121.0).sqrt();
+        eprintln!("plane {plane}: recovered to {rms:.4} tile px rms");
+        assert!(
+            rms <= 0.1,
+            "plane {plane}: {rms:.4} tile px rms from the truth"
+        );
+    }
+}
+
 /// A blank photo, a photo of the grid, a photo with a handful of dots:
 /// one line naming the photo, and the calibration untouched.
 #[test]
@@ -308,7 +402,10 @@ fn bad_photos_are_one_line_errors_naming_the_photo() {
         .map(|p| cal.planes[2].transfer.luminance(p[1] as u32))
         .collect();
     let grid = dir.join("grid.png");
-    save(&grid, &photograph(&cal, 2, &light, 9));
+    save(
+        &grid,
+        &photograph(&cal, 2, &light, 9, &CAMERA, DMat3::IDENTITY),
+    );
 
     // Only the dots within 60 px of the anchor survive (a lens cap half on).
     let few = dir.join("few.png");

@@ -54,6 +54,8 @@ pub struct PlaneDots {
     pub camera: DMat3,
     pub dots_expected: usize,
     pub spots: usize,
+    /// The photo's width and height (pixels).
+    pub size: [usize; 2],
 }
 
 fn err(photo: &str, kind: PhotoProblem, problem: String) -> PhotoError {
@@ -218,6 +220,7 @@ pub fn match_dots(
         camera,
         dots_expected: dots.len(),
         spots: spots.len(),
+        size: [photo.width, photo.height],
     })
 }
 
@@ -234,14 +237,50 @@ pub struct PlaneAlignment {
 
 /// The new warps of every plane but the reference, from matched photos
 /// (`photos[p]` of plane p).
+/// What the planes are aligned to.
+#[derive(Clone, Copy, Debug)]
+pub enum Target {
+    /// The dots of this plane's photo (its tile stays as it is).
+    Reference(usize),
+    /// The dots' ideal directions, for a camera of this focal length (pixels
+    /// per unit of tan(angle)) looking along the eye's line of sight,
+    /// upright, its principal point at the photo's centre: every tile
+    /// moves, and the camera's own pointing error goes into all of them.
+    Camera { focal_px: f64 },
+}
+
 pub fn solve(
     cal: &Calibration,
     eye: usize,
-    reference: usize,
+    target: Target,
     photos: &[PlaneDots],
     pattern: &Pattern,
 ) -> Result<Vec<PlaneAlignment>, String> {
-    let refp = &photos[reference];
+    match target {
+        Target::Reference(r) => solve_to(cal, eye, Some(r), photos, pattern, |ij| {
+            photos[r].matches.iter().find(|m| m.0 == ij).map(|m| m.2)
+        }),
+        Target::Camera { focal_px } => {
+            let s = pattern.spacing_deg;
+            let centre = DVec2::new(photos[0].size[0] as f64, photos[0].size[1] as f64) / 2.0;
+            solve_to(cal, eye, None, photos, pattern, |(i, j)| {
+                let (az, el) = ((i as f64 * s).to_radians(), (j as f64 * s).to_radians());
+                Some(centre + DVec2::new(az.tan(), -el.tan()) * focal_px)
+            })
+        }
+    }
+}
+
+/// Aligns every plane but `reference` so that dot (i, j) is seen at `seen(i, j)`.
+fn solve_to(
+    cal: &Calibration,
+    eye: usize,
+    reference: Option<usize>,
+    photos: &[PlaneDots],
+    pattern: &Pattern,
+    seen: impl Fn((i64, i64)) -> Option<DVec2>,
+) -> Result<Vec<PlaneAlignment>, String> {
+    let refp = &photos[reference.unwrap_or(photos.len() / 2)];
     // Arcmin per photo pixel: the dots' spacing in angle over their spacing in the photo.
     let arcmin_per_px = {
         let mut d = Vec::new();
@@ -258,14 +297,14 @@ pub fn solve(
         pattern.spacing_deg * 60.0 / px
     };
     let mut out = Vec::new();
-    for p in photos.iter().filter(|p| p.plane != reference) {
+    for p in photos.iter().filter(|p| Some(p.plane) != reference) {
         let tile = cal.tile(eye, p.plane);
         let o = DVec2::new(tile.origin[0] as f64, tile.origin[1] as f64);
         let inv = p.camera.inverse();
         let (mut from, mut to, mut before, mut ideal_dirs) =
             (Vec::new(), Vec::new(), Vec::new(), Vec::new());
         for &(ij, l, c) in &p.matches {
-            let Some(&(_, _, c_ref)) = refp.matches.iter().find(|m| m.0 == ij) else {
+            let Some(c_ref) = seen(ij) else {
                 continue;
             };
             // Where plane p's tile must draw the dot: seen at c_ref.

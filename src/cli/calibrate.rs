@@ -55,8 +55,13 @@ pub enum CalibrateCommand {
         #[arg(long, value_delimiter = ',', required = true)]
         photos: Vec<PathBuf>,
         /// The plane the others are aligned to (default: the middle one).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "camera_fov_deg")]
         reference: Option<String>,
+        /// Align every plane to the dots' ideal directions instead, for a
+        /// camera of this horizontal field of view (degrees) looking along
+        /// the eye's line of sight, upright, centred.
+        #[arg(long)]
+        camera_fov_deg: Option<f64>,
         /// The calibration the photos were taken through; its tiles are rewritten.
         #[arg(long)]
         calibration: PathBuf,
@@ -92,12 +97,14 @@ pub fn run(c: &CalibrateCommand) -> Result<()> {
             eye,
             photos,
             reference,
+            camera_fov_deg,
             calibration,
             pattern,
         } => align(
             eye,
             photos,
             reference.as_deref(),
+            *camera_fov_deg,
             calibration,
             pattern.as_deref(),
         ),
@@ -277,9 +284,15 @@ fn align(
     eye: &str,
     photos: &[PathBuf],
     reference: Option<&str>,
+    camera_fov_deg: Option<f64>,
     cal_path: &Path,
     pattern: Option<&str>,
 ) -> Result<()> {
+    if let Some(f) = camera_fov_deg {
+        if !(f.is_finite() && f > 0.0 && f < 180.0) {
+            bail!("--camera-fov-deg {f}: must be in (0, 180) degrees");
+        }
+    }
     use crate::calibration::EYE_NAMES;
     let pattern = crate::align::dots_pattern(pattern).map_err(anyhow::Error::msg)?;
     let cal = Calibration::load(cal_path)?;
@@ -317,7 +330,31 @@ fn align(
             &name, &photo, &cal, e, plane, &pattern,
         )?);
     }
-    let result = crate::align::solve(&cal, e, reference, &matched, &pattern)
+    let target = match camera_fov_deg {
+        Some(fov) => {
+            // Every photo from one camera: one size.
+            if let Some(m) = matched.iter().find(|m| m.size != matched[0].size) {
+                bail!(
+                    "{}: {} x {} pixels, the first photo {} x {}: one camera takes them all",
+                    photos[m.plane].display(),
+                    m.size[0],
+                    m.size[1],
+                    matched[0].size[0],
+                    matched[0].size[1]
+                );
+            }
+            let half_w = matched[0].size[0] as f64 / 2.0;
+            crate::align::Target::Camera {
+                focal_px: half_w / (fov.to_radians() / 2.0).tan(),
+            }
+        }
+        None => crate::align::Target::Reference(reference),
+    };
+    let against = match target {
+        crate::align::Target::Reference(r) => format!("'{}'", cal.planes[r].name),
+        crate::align::Target::Camera { .. } => "the ideal directions".to_string(),
+    };
+    let result = crate::align::solve(&cal, e, target, &matched, &pattern)
         .map_err(|m| anyhow::anyhow!("{}: {m}", cal.origin))?;
     for a in &result {
         let entry = cal.tile_file_index[e * n + a.plane];
@@ -327,12 +364,11 @@ fn align(
     for a in &result {
         let m = &matched[a.plane];
         println!(
-            "{eye} {}: {} of {} dots ({} spots); residual against '{}' {:.2} arcmin rms before, {:.3} after",
+            "{eye} {}: {} of {} dots ({} spots); residual against {against} {:.2} arcmin rms before, {:.3} after",
             cal.planes[a.plane].name,
             a.dots_used,
             m.dots_expected,
             m.spots,
-            cal.planes[reference].name,
             a.rms_before_arcmin,
             a.rms_after_arcmin
         );
