@@ -15,6 +15,7 @@
 pub mod detect;
 pub mod dlt;
 pub mod nudge;
+pub mod session;
 
 use crate::calibration::homography::Homography;
 use crate::calibration::Calibration;

@@ -165,21 +165,13 @@ pub fn run(a: &RunArgs) -> Result<()> {
     };
     let cal = super::load_calibration(a.calibration.as_ref())?;
     let scene = crate::scene::load_scene(&a.scene)?;
-    // --align: the file's tiles as written, and the keys to replay, checked first.
+    // --align (src/align/session.rs): the file and the keys checked first.
     let mut aligning = match (a.align, &a.calibration) {
-        (true, Some(path)) => {
-            let edit = crate::calibration::edit::CalibrationEdit::open(path)?;
-            let starts = (0..cal.tiles.len())
-                .map(|v| edit.tile_start(cal.tile_file_index[v]))
-                .collect();
-            let replay = match &a.keys {
-                Some(k) => Some(crate::display::keys::KeyReplay::new(
-                    crate::display::keys::load(k)?,
-                )),
-                None => None,
-            };
-            Some((edit, crate::align::nudge::Nudges::new(&cal, starts), replay))
-        }
+        (true, Some(path)) => Some(crate::align::session::AlignSession::open(
+            path,
+            &cal,
+            a.keys.as_deref(),
+        )?),
         _ => None,
     };
     let pattern_spec = a
@@ -194,32 +186,18 @@ pub fn run(a: &RunArgs) -> Result<()> {
         }
         None => None,
     };
-    // Photometry: the flat pattern at each level in turn.
-    let levels = match (&a.levels, &pattern) {
+    // Photometry: the flat pattern at each level in turn (src/pattern/levels.rs).
+    let mut levels = match (&a.levels, &pattern) {
         (Some(l), Some(p)) => {
             let l: crate::pattern::levels::Levels = l.parse().map_err(anyhow::Error::msg)?;
-            if !matches!(p.kind, crate::pattern::PatternKind::Flat(_)) {
-                bail!("--levels: needs --pattern flat:CODE (the code is replaced by each level)");
-            }
-            let patterns: Vec<crate::pattern::Pattern> = l
-                .codes
-                .iter()
-                .map(|&c| crate::pattern::Pattern {
-                    kind: crate::pattern::PatternKind::Flat(c),
-                    ..p.clone()
-                })
-                .collect();
-            for q in &patterns {
-                q.check(&cal)?;
-            }
-            if a.hold_ms == 0 {
-                bail!("--hold-ms 0: must be at least 1");
-            }
-            Some(patterns)
+            Some(
+                crate::pattern::levels::LevelRun::new(&l, p, &cal, a.hold_ms)
+                    .map_err(anyhow::Error::msg)?,
+            )
         }
         _ => None,
     };
-    let pattern = levels.as_ref().map(|l| l[0].clone()).or(pattern);
+    let pattern = levels.as_ref().map(|l| l.first().clone()).or(pattern);
     if let Some(hz) = a.refresh_hz {
         if !(hz.is_finite() && hz > 0.0) {
             bail!("--refresh-hz: must be > 0, got {hz}");
@@ -333,13 +311,6 @@ pub fn run(a: &RunArgs) -> Result<()> {
         });
         let planes = a.sequential.then_some(cal.planes.len());
         let mut records = Vec::new();
-        // --levels: the level shown, until when (its first frame's shown
-        // time plus the hold: a photometer needs the whole hold on screen),
-        // and the first frame of each.
-        let hold_ns = a.hold_ms * 1_000_000;
-        let mut level = (0usize, u64::MAX);
-        let mut level_frames: Vec<(u32, u64)> = Vec::new();
-        let mut level_shown: Vec<(u32, u64, u64, bool)> = Vec::new();
         let mut frame_loop = FrameLoop::default();
         frame_loop.unpaced = a.unpaced;
         // A failure mid-run ends the run with one line, after the statistics
@@ -358,50 +329,23 @@ pub fn run(a: &RunArgs) -> Result<()> {
                     bail!(e);
                 }
                 let frame = records.len() as u64 + frame_loop.pending() as u64;
-                if let Some((edit, nudges, replay)) = aligning.as_mut() {
-                    let mut keys: Vec<crate::display::keys::Key> = events.keys.drain(..).collect();
-                    if let Some(r) = replay.as_mut() {
-                        keys.extend(r.due(frame));
+                if let Some(session) = aligning.as_mut() {
+                    let r = session.keys(events.keys.drain(..).collect(), frame, &cal)?;
+                    if let Some(c) = &r.tiles {
+                        presenter.renderer.set_tiles(c);
                     }
-                    let mut quit = false;
-                    for k in keys {
-                        match nudges.key(k) {
-                            crate::align::nudge::Action::None => {}
-                            crate::align::nudge::Action::Changed => {
-                                let c = nudges.apply(&cal).map_err(anyhow::Error::msg)?;
-                                presenter.renderer.set_tiles(&c);
-                                eprintln!("{}", nudges.hud(&cal));
-                            }
-                            crate::align::nudge::Action::Save => {
-                                save_nudges(edit, nudges, &cal)?;
-                                eprintln!("saved {}", a.calibration.as_ref().unwrap().display());
-                            }
-                            crate::align::nudge::Action::Quit => {
-                                quit = true;
-                                break;
-                            }
-                        }
-                    }
-                    if quit {
-                        if nudges.unsaved && ask_to_save(a.calibration.as_ref().unwrap()) {
-                            save_nudges(edit, nudges, &cal)?;
-                        }
+                    if r.quit {
                         break;
                     }
                 }
-                if let Some(l) = &levels {
-                    if level_frames.is_empty() {
-                        level_frames.push((code_of(&l[0]), frame));
-                    } else if clock.now_ns() >= level.1 {
-                        level.0 += 1;
-                        if level.0 == l.len() {
-                            break;
+                if let Some(l) = levels.as_mut() {
+                    use crate::pattern::levels::LevelStep;
+                    match l.before_frame(frame, clock.now_ns()) {
+                        LevelStep::Keep => {}
+                        LevelStep::Switch(p) => {
+                            presenter.renderer.replace_layers(&p.layers(&cal)?)?
                         }
-                        presenter
-                            .renderer
-                            .replace_layers(&l[level.0].layers(&cal)?)?;
-                        level_frames.push((code_of(&l[level.0]), frame));
-                        level.1 = u64::MAX;
+                        LevelStep::Done => break,
                     }
                 }
                 presenter.period_ns = pacer.period_ns();
@@ -456,17 +400,20 @@ pub fn run(a: &RunArgs) -> Result<()> {
                             missed + rec.missed as u64
                         );
                     }
-                    if let Some(&(code, f)) = level_frames.iter().find(|l| l.1 == rec.index) {
-                        level_shown.push((code, f, rec.shown_ns, rec.observed));
-                        level.1 = rec.shown_ns + hold_ns;
+                    if let Some(l) = levels.as_mut() {
+                        l.frame_shown(rec.index, rec.shown_ns, rec.observed);
                     }
                     records.push(rec);
                 }
             }
             Ok(())
         })();
-        if let (Some(path), true) = (&a.log, outcome.is_ok()) {
-            write_level_log(path, &level_shown)?;
+        if let (Some(path), Some(l), true) = (&a.log, &levels, outcome.is_ok()) {
+            let tmp = path.with_extension("partial");
+            std::fs::write(&tmp, l.log_csv())
+                .with_context(|| format!("--log: {}: cannot write", tmp.display()))?;
+            std::fs::rename(&tmp, path)
+                .with_context(|| format!("--log: {}: cannot write", path.display()))?;
         }
 
         if a.hud {
@@ -505,61 +452,4 @@ pub fn run(a: &RunArgs) -> Result<()> {
     let _ = clock.now_ns();
     drop(records);
     ctx.check_validation()
-}
-
-fn code_of(p: &crate::pattern::Pattern) -> u32 {
-    match p.kind {
-        crate::pattern::PatternKind::Flat(c) => c,
-        _ => unreachable!("levels are flat patterns"),
-    }
-}
-
-/// `--log`: a row per level: its code, the first frame that showed it, when
-/// that frame was shown (ns on the run's monotonic clock, as `--stats`
-/// gives frame times, and seconds after the first level), and whether the
-/// compositor reported that time (`observed`) or it was inferred.
-fn write_level_log(path: &std::path::Path, rows: &[(u32, u64, u64, bool)]) -> Result<()> {
-    let t0 = rows.first().map_or(0, |r| r.2);
-    let mut s = String::from("code,frame,shown_ns,shown_s,observed\n");
-    for &(code, frame, at, observed) in rows {
-        s.push_str(&format!(
-            "{code},{frame},{at},{:.6},{observed}\n",
-            (at as f64 - t0 as f64) / 1e9
-        ));
-    }
-    let tmp = path.with_extension("partial");
-    std::fs::write(&tmp, s).with_context(|| format!("--log: {}: cannot write", tmp.display()))?;
-    std::fs::rename(&tmp, path).with_context(|| format!("--log: {}: cannot write", path.display()))
-}
-
-/// Writes every tile as nudged into the calibration (validated first).
-fn save_nudges(
-    edit: &mut crate::calibration::edit::CalibrationEdit,
-    nudges: &mut crate::align::nudge::Nudges,
-    cal: &crate::calibration::Calibration,
-) -> Result<()> {
-    use crate::align::nudge::Written;
-    for v in 0..cal.tiles.len() {
-        let entry = cal.tile_file_index[v];
-        match nudges.written(v) {
-            Written::Similarity(s) => edit.set_similarity(entry, s)?,
-            Written::Homography(_, _) => edit.set_homography(
-                entry,
-                crate::calibration::homography::rows_of(nudges.warp(cal, v)),
-            )?,
-        }
-    }
-    edit.save()?;
-    nudges.unsaved = false;
-    Ok(())
-}
-
-/// `q` with unsaved changes: asks on the terminal (no answer, or no
-/// terminal: not saved).
-fn ask_to_save(path: &std::path::Path) -> bool {
-    eprint!("{}: unsaved alignment; save it? [y/N] ", path.display());
-    let mut line = String::new();
-    let _ = std::io::stdin().read_line(&mut line);
-    eprintln!();
-    line.trim().eq_ignore_ascii_case("y")
 }

@@ -49,3 +49,121 @@ mod tests {
         assert!("9:3:1".parse::<Levels>().is_err());
     }
 }
+
+/// A photometry run (`run --pattern flat --levels`): which level is shown,
+/// until when, and when each was first shown. Each level is held for the
+/// hold from its first frame's *shown* time, so a photometer sees it for
+/// the whole hold whatever the latency.
+pub struct LevelRun {
+    patterns: Vec<super::Pattern>,
+    hold_ns: u64,
+    current: usize,
+    until_ns: u64,
+    /// (code, its first frame's index).
+    first_frames: Vec<(u32, u64)>,
+    /// (code, first frame, shown at ns, observed).
+    shown: Vec<(u32, u64, u64, bool)>,
+}
+
+/// What the run loop does before a frame.
+pub enum LevelStep<'a> {
+    Keep,
+    /// Show this pattern from this frame on.
+    Switch(&'a super::Pattern),
+    /// The last level's hold is over.
+    Done,
+}
+
+impl LevelRun {
+    /// The levels of `flat` (a `flat:CODE` pattern, its code replaced),
+    /// checked against `cal`.
+    pub fn new(
+        levels: &Levels,
+        flat: &super::Pattern,
+        cal: &crate::calibration::Calibration,
+        hold_ms: u64,
+    ) -> Result<Self, String> {
+        if !matches!(flat.kind, super::PatternKind::Flat(_)) {
+            return Err(
+                "--levels: needs --pattern flat:CODE (the code is replaced by each level)".into(),
+            );
+        }
+        if hold_ms == 0 {
+            return Err("--hold-ms 0: must be at least 1".into());
+        }
+        let patterns: Vec<super::Pattern> = levels
+            .codes
+            .iter()
+            .map(|&c| super::Pattern {
+                kind: super::PatternKind::Flat(c),
+                ..flat.clone()
+            })
+            .collect();
+        for p in &patterns {
+            p.check(cal).map_err(|e| e.to_string())?;
+        }
+        Ok(LevelRun {
+            patterns,
+            hold_ns: hold_ms * 1_000_000,
+            current: 0,
+            until_ns: u64::MAX,
+            first_frames: Vec::new(),
+            shown: Vec::new(),
+        })
+    }
+
+    pub fn first(&self) -> &super::Pattern {
+        &self.patterns[0]
+    }
+
+    fn code(&self, i: usize) -> u32 {
+        match self.patterns[i].kind {
+            super::PatternKind::Flat(c) => c,
+            _ => unreachable!("levels are flat patterns"),
+        }
+    }
+
+    /// Before frame `frame` is planned, at `now_ns`.
+    pub fn before_frame(&mut self, frame: u64, now_ns: u64) -> LevelStep<'_> {
+        if self.first_frames.is_empty() {
+            self.first_frames.push((self.code(0), frame));
+            return LevelStep::Keep;
+        }
+        if now_ns < self.until_ns {
+            return LevelStep::Keep;
+        }
+        if self.current + 1 == self.patterns.len() {
+            return LevelStep::Done;
+        }
+        self.current += 1;
+        self.first_frames.push((self.code(self.current), frame));
+        self.until_ns = u64::MAX;
+        LevelStep::Switch(&self.patterns[self.current])
+    }
+
+    /// Frame `index` was shown at `shown_ns` (`observed`: the compositor said so).
+    pub fn frame_shown(&mut self, index: u64, shown_ns: u64, observed: bool) {
+        if let Some(&(code, f)) = self.first_frames.iter().find(|l| l.1 == index) {
+            self.shown.push((code, f, shown_ns, observed));
+            if f == self.first_frames.last().unwrap().1 {
+                self.until_ns = shown_ns + self.hold_ns;
+            }
+        }
+    }
+
+    /// `--log`: a row per level: its code, the first frame that showed it,
+    /// when (ns on the run's clock, as `--stats` gives frame times, and
+    /// seconds after the first level), and whether the compositor reported
+    /// that time (`observed`) or it was inferred.
+    pub fn log_csv(&self) -> String {
+        let t0 = self.shown.first().map_or(0, |r| r.2);
+        let mut s = String::from("code,frame,shown_ns,shown_s,observed\n");
+        for &(code, frame, at, observed) in &self.shown {
+            s.push_str(&format!(
+                "{code},{frame},{at},{:.6},{observed}\n",
+                (at as f64 - t0 as f64) / 1e9
+            ));
+        }
+        s
+    }
+}
