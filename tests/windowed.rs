@@ -1070,3 +1070,206 @@ fn trials_over_a_unix_socket() {
     assert!(String::from_utf8_lossy(&o.stdout).contains("frames"));
     assert!(!sock.exists(), "the socket outlived the run");
 }
+
+/// `run --pattern` (src/pattern/): the pattern's layers go through the
+/// present pass every frame, with no scene pass, validation clean.
+#[test]
+fn a_pattern_runs_under_a_compositor() {
+    let w = Weston::start("pattern");
+    let path = temp("pattern");
+    let s = stats(
+        &w.run(&[
+            "--calibration",
+            &laptop(),
+            "--pattern",
+            "grid?line_arcmin=10",
+            "--frames",
+            "30",
+            "--stats",
+            path.to_str().unwrap(),
+        ]),
+        &path,
+    );
+    assert_eq!(s["frames"], 30);
+    std::fs::remove_file(&path).ok();
+}
+
+/// `run --pattern flat --levels ... --log`: one row per level, in order,
+/// each held for the hold from when it was first shown (the compositor's
+/// times), so photometer readings can be matched to the codes. Checked
+/// against the run's own statistics: each row is its frame's record, and
+/// no level's first frame was started before the previous level had been
+/// on screen for the whole hold (how much longer the switch takes is the
+/// frames in flight and the machine's load: 3 to 4 of Weston's 25 ms
+/// refreshes on a quiet machine, not a property to test).
+#[test]
+fn levels_are_logged_with_when_each_was_shown() {
+    let w = Weston::start("levels");
+    let log = temp("levels").with_extension("csv");
+    let stats_path = temp("levels-stats");
+    let o = w.run(&[
+        "--calibration",
+        &laptop(),
+        "--pattern",
+        "flat:0?eye=left&plane=mid",
+        "--levels",
+        "0:255:85",
+        "--hold-ms",
+        "200",
+        "--log",
+        log.to_str().unwrap(),
+        "--stats",
+        stats_path.to_str().unwrap(),
+    ]);
+    let s = stats(&o, &stats_path);
+    let text = std::fs::read_to_string(&log).unwrap();
+    let rows: Vec<Vec<String>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').map(str::to_string).collect())
+        .collect();
+    let codes: Vec<&str> = rows.iter().map(|r| r[0].as_str()).collect();
+    assert_eq!(codes, ["0", "85", "170", "255"], "{text}");
+    let frames: Vec<usize> = rows.iter().map(|r| r[1].parse().unwrap()).collect();
+    let shown_ns: Vec<u64> = rows.iter().map(|r| r[2].parse().unwrap()).collect();
+    let per_frame = s["per_frame"].as_array().unwrap();
+    for (i, &f) in frames.iter().enumerate() {
+        let rec = &per_frame[f];
+        assert_eq!(rec["index"].as_u64(), Some(f as u64));
+        assert_eq!(rec["shown_ns"].as_u64(), Some(shown_ns[i]), "{text}");
+        assert_eq!(rec["observed"].as_bool(), Some(true), "{text}");
+        assert_eq!(rows[i][4], "true");
+        if i > 0 {
+            assert!(f > frames[i - 1], "{text}");
+            let held_until = shown_ns[i - 1] + 200_000_000;
+            assert!(
+                rec["wake_ns"].as_u64().unwrap() >= held_until,
+                "level {i}'s frame started {} ms into the previous level's hold: {text}",
+                (rec["wake_ns"].as_u64().unwrap() as f64 - shown_ns[i - 1] as f64) / 1e6
+            );
+        }
+    }
+    std::fs::remove_file(&log).ok();
+    std::fs::remove_file(&stats_path).ok();
+}
+
+/// `run --align --keys FILE`: a replayed session that shifts the left near
+/// tile by 3 px (with a fine step there and back) and saves writes a file
+/// that `calibration check` accepts, keeps its comments, and renders exactly
+/// as the same shift written by hand.
+#[test]
+fn a_replayed_alignment_saves_what_a_hand_edit_would() {
+    let w = Weston::start("align");
+    let dir = std::env::temp_dir().join(format!("dioptra-run-{}-align", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let tiny = std::fs::read_to_string(laptop()).unwrap();
+    let cal = dir.join("display.toml");
+    std::fs::write(&cal, format!("# my display, aligned by keys\n{tiny}")).unwrap();
+    let keys = dir.join("keys.txt");
+    std::fs::write(
+        &keys,
+        "# left near: 3 px right, save, quit\n0 Right\n1 Right\n2 Shift+Right\n2 Shift+Left\n3 Right\n5 s\n6 q\n",
+    )
+    .unwrap();
+    let o = w.run(&[
+        "--calibration",
+        cal.to_str().unwrap(),
+        "--align",
+        "--keys",
+        keys.to_str().unwrap(),
+        "--frames",
+        "300",
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("left near: shift (+3.0, +0.0) px"),
+        "{stderr}"
+    );
+    let saved = std::fs::read_to_string(&cal).unwrap();
+    assert!(
+        saved.starts_with("# my display, aligned by keys\n# A tiny layout"),
+        "{saved}"
+    );
+    let check = Command::new(env!("CARGO_BIN_EXE_dioptra"))
+        .args(["calibration", "check", cal.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        check.status.success(),
+        "{}",
+        String::from_utf8_lossy(&check.stderr)
+    );
+
+    let hand = dir.join("hand.toml");
+    std::fs::write(
+        &hand,
+        tiny.replacen(
+            "size_px = [94, 44]\n",
+            "size_px = [94, 44]\nshift_px = [3.0, 0.0]\n",
+            1,
+        ),
+    )
+    .unwrap();
+    let render = |c: &Path, out: &str| {
+        let out = dir.join(out);
+        let o = Command::new(env!("CARGO_BIN_EXE_dioptra"))
+            .args([
+                "render",
+                "--calibration",
+                c.to_str().unwrap(),
+                "--pattern",
+                "grid",
+                "--out",
+                out.to_str().unwrap(),
+            ])
+            .env("DIOPTRA_VALIDATION", "1")
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        std::fs::read(out.join("display.png")).unwrap()
+    };
+    let (a, b) = (render(&cal, "by-keys"), render(&hand, "by-hand"));
+    assert!(
+        a == b,
+        "the saved alignment renders differently from the hand edit"
+    );
+    let unchanged = render(&laptop_path(), "unchanged");
+    assert!(a != unchanged, "the shift changed nothing");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+fn laptop_path() -> PathBuf {
+    PathBuf::from(laptop())
+}
+
+/// `run --align` with a bad keys file: one line naming the file and line,
+/// before any window, and the calibration as it was.
+#[test]
+fn a_bad_keys_file_is_one_line_and_changes_nothing() {
+    let w = Weston::start("badkeys");
+    let dir = std::env::temp_dir().join(format!("dioptra-run-{}-badkeys", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    let cal = dir.join("display.toml");
+    std::fs::copy(laptop(), &cal).unwrap();
+    let before = std::fs::read(&cal).unwrap();
+    let keys = dir.join("keys.txt");
+    std::fs::write(&keys, "0 Right\n1 Sideways\n").unwrap();
+    let o = w.run(&[
+        "--calibration",
+        cal.to_str().unwrap(),
+        "--align",
+        "--keys",
+        keys.to_str().unwrap(),
+        "--frames",
+        "50",
+    ]);
+    let stderr = String::from_utf8_lossy(&o.stderr);
+    assert!(!o.status.success());
+    assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
+    assert!(stderr.contains(keys.to_str().unwrap()), "{stderr}");
+    assert_eq!(std::fs::read(&cal).unwrap(), before);
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -99,7 +99,10 @@ pub struct RunArgs {
     /// One row per frame as soon as it is shown: CSV, or JSON lines (`.jsonl`).
     #[arg(long)]
     pub onsets: Option<PathBuf>,
-    /// `flash:K`: a patch white on every K-th frame, black otherwise, for a photodiode.
+    /// `flash:K`: a patch white on every K-th frame, black otherwise, for a
+    /// photodiode (over the scene); or a calibration pattern instead of the
+    /// scene (grid, cross, nonius, checker, plane-id, dots, flat:CODE; see
+    /// `dioptra render --pattern`).
     #[arg(long)]
     pub pattern: Option<String>,
     /// The flash patch's top-left monitor pixel (default: a corner outside the tiles).
@@ -112,9 +115,25 @@ pub struct RunArgs {
     /// Unix socket made at this path (events back on it).
     #[arg(long)]
     pub control: Option<String>,
-    /// Replay key presses: `<frame> <key>` per line (with --control).
+    /// Replay key presses from FILE (`<frame> <key>` per line,
+    /// src/display/keys.rs), for --control trials or --align.
     #[arg(long)]
     pub keys: Option<PathBuf>,
+    /// With `--pattern flat:CODE`: step through these codes, FIRST:LAST:STEP
+    /// (photometry; the run ends after the last one's hold).
+    #[arg(long, requires = "pattern")]
+    pub levels: Option<String>,
+    /// How long each of `--levels` is held (ms).
+    #[arg(long, default_value_t = 1000, requires = "levels")]
+    pub hold_ms: u64,
+    /// With `--levels`: a CSV row per level, with when it was first shown.
+    #[arg(long, requires = "levels")]
+    pub log: Option<PathBuf>,
+    /// Interactive alignment of `--calibration FILE` over a pattern (default
+    /// grid): keys pick a tile and nudge it, `s` saves, `q` quits
+    /// (src/align/nudge.rs).
+    #[arg(long, requires = "calibration", conflicts_with_all = ["levels", "sequential", "control"])]
+    pub align: bool,
 }
 
 fn parse_xy(s: &str) -> Result<[u32; 2], String> {
@@ -215,6 +234,9 @@ pub fn run(a: &RunArgs) -> Result<()> {
             a.sync_tolerance_ms
         );
     }
+    if let Some(p) = &a.log {
+        crate::render::output::check_file_writable(p).context("--log")?;
+    }
     let mut sync: Option<Box<dyn Write>> = match &a.sync_out {
         None => None,
         Some(p) if p.as_os_str() == "-" => Some(Box::new(std::io::stdout())),
@@ -231,17 +253,22 @@ pub fn run(a: &RunArgs) -> Result<()> {
     {
         bail!("--sync-out - and --control -: both would write to stdout; give --sync-out a file");
     }
+    // Replayed keys go to trials, or to --align (which opens them itself).
     let replay = match &a.keys {
         None => None,
-        Some(_) if a.control.is_none() => {
-            bail!("--keys: replayed keys go to trials: give --control")
+        Some(_) if a.control.is_none() && !a.align => {
+            bail!("--keys: replayed keys go to trials or to alignment: give --control or --align")
         }
+        Some(_) if a.align => None,
         Some(p) => Some(KeyReplay::new(crate::display::keys::load(p)?)),
     };
     let endpoint = a.control.as_deref().map(Endpoint::open).transpose()?;
     let cal = super::load_calibration(a.calibration.as_ref())?;
     let scene = crate::scene::load_scene(&a.scene)?;
-    let flash = match &a.pattern {
+    // `flash:K` over the scene (src/display/flash.rs); any other name is a
+    // calibration pattern instead of it (src/pattern/).
+    let flash_spec = a.pattern.as_deref().filter(|p| p.starts_with("flash:"));
+    let flash = match flash_spec {
         None => None,
         Some(p) => {
             let every = crate::display::flash::parse_pattern(p)?;
@@ -255,6 +282,40 @@ pub fn run(a: &RunArgs) -> Result<()> {
             Some(FlashPattern { every, patch })
         }
     };
+    // --align (src/align/session.rs): the file and the keys checked first.
+    let mut aligning = match (a.align, &a.calibration) {
+        (true, Some(path)) => Some(crate::align::session::AlignSession::open(
+            path,
+            &cal,
+            a.keys.as_deref(),
+        )?),
+        _ => None,
+    };
+    let pattern_spec = a
+        .pattern
+        .clone()
+        .filter(|p| !p.starts_with("flash:"))
+        .or_else(|| a.align.then(|| "grid".to_string()));
+    let pattern = match &pattern_spec {
+        Some(p) => {
+            let p: crate::pattern::Pattern = p.parse()?;
+            p.check(&cal)?;
+            Some(p)
+        }
+        None => None,
+    };
+    // Photometry: the flat pattern at each level in turn (src/pattern/levels.rs).
+    let mut levels = match (&a.levels, &pattern) {
+        (Some(l), Some(p)) => {
+            let l: crate::pattern::levels::Levels = l.parse().map_err(anyhow::Error::msg)?;
+            Some(
+                crate::pattern::levels::LevelRun::new(&l, p, &cal, a.hold_ms)
+                    .map_err(anyhow::Error::msg)?,
+            )
+        }
+        _ => None,
+    };
+    let pattern = levels.as_ref().map(|l| l.first().clone()).or(pattern);
     if let Some(hz) = a.refresh_hz {
         if !(hz.is_finite() && hz > 0.0) {
             bail!("--refresh-hz: must be > 0, got {hz}");
@@ -334,7 +395,17 @@ pub fn run(a: &RunArgs) -> Result<()> {
             present: a.present,
             frames_in_flight: a.frames_in_flight as usize,
         };
-        let mut renderer = Renderer::new(&ctx.device, &cal, &scene, options)?;
+        let mut renderer = match &pattern {
+            // Drawn through the calibration as shown (its depth included).
+            Some(p) => {
+                let options = RenderOptions {
+                    layer_format: LayerFormat::F32,
+                    ..options
+                };
+                Renderer::for_layers(&ctx.device, &cal, &p.layers(&cal)?, options)?
+            }
+            None => Renderer::new(&ctx.device, &cal, &scene, options)?,
+        };
         if let Some(f) = &flash {
             renderer.set_flash(f.patch.origin_px, f.patch.size_px)?;
         }
@@ -444,6 +515,25 @@ pub fn run(a: &RunArgs) -> Result<()> {
                     None => {}
                 }
                 let frame = records.len() as u64 + frame_loop.pending() as u64;
+                if let Some(session) = aligning.as_mut() {
+                    let r = session.keys(events.keys.drain(..).collect(), frame, &cal)?;
+                    if let Some(c) = &r.tiles {
+                        presenter.renderer.set_tiles(c);
+                    }
+                    if r.quit {
+                        break;
+                    }
+                }
+                if let Some(l) = levels.as_mut() {
+                    use crate::pattern::levels::LevelStep;
+                    match l.before_frame(frame, clock.now_ns()) {
+                        LevelStep::Keep => {}
+                        LevelStep::Switch(p) => {
+                            presenter.renderer.replace_layers(&p.layers(&cal)?)?
+                        }
+                        LevelStep::Done => break,
+                    }
+                }
                 presenter.period_ns = pacer.period_ns();
                 if (frame as u32) < a.resize_storm {
                     let k = frame as u32;
@@ -503,6 +593,9 @@ pub fn run(a: &RunArgs) -> Result<()> {
                             missed + rec.missed as u64
                         );
                     }
+                    if let Some(l) = levels.as_mut() {
+                        l.frame_shown(rec.index, rec.shown_ns, rec.observed);
+                    }
                     if let Some(log) = onsets.as_mut() {
                         let mut row = onset_row(
                             &rec,
@@ -541,6 +634,13 @@ pub fn run(a: &RunArgs) -> Result<()> {
             }
             Ok(())
         })();
+        if let (Some(path), Some(l), true) = (&a.log, &levels, outcome.is_ok()) {
+            let tmp = path.with_extension("partial");
+            std::fs::write(&tmp, l.log_csv())
+                .with_context(|| format!("--log: {}: cannot write", tmp.display()))?;
+            std::fs::rename(&tmp, path)
+                .with_context(|| format!("--log: {}: cannot write", path.display()))?;
+        }
 
         if a.hud {
             eprintln!();

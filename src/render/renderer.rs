@@ -177,7 +177,8 @@ impl SceneBuilder {
 }
 
 pub struct Renderer {
-    scene: ScenePass,
+    /// None: the layers are given (`Renderer::for_layers`), not drawn.
+    scene: Option<ScenePass>,
     /// Scenes added after the first (`add_scene`), index 1 and on.
     more_scenes: Vec<ScenePass>,
     builder: SceneBuilder,
@@ -204,10 +205,39 @@ impl Renderer {
         scene: &Scene,
         options: RenderOptions,
     ) -> Result<Self> {
+        Self::build(device, cal, Some(scene), options)
+    }
+
+    /// A renderer whose every frame is the present pass over `layers`
+    /// (e.g. a calibration pattern, src/pattern/): no scene pass, no filter.
+    pub fn for_layers(
+        device: &Arc<Device>,
+        cal: &Calibration,
+        layers: &Layers,
+        options: RenderOptions,
+    ) -> Result<Self> {
+        let options = RenderOptions {
+            placement: Placement::Fused,
+            with_copy: false,
+            ..options
+        };
+        let mut r = Self::build(device, cal, None, options)?;
+        r.present_layers(layers)?;
+        Ok(r)
+    }
+
+    fn build(
+        device: &Arc<Device>,
+        cal: &Calibration,
+        scene: Option<&Scene>,
+        options: RenderOptions,
+    ) -> Result<Self> {
         // Before any image is made.
         let limits = crate::render::device_limits::DeviceLimits::of(device.info());
         crate::render::device_limits::check(cal, &limits, &options)?;
-        crate::render::device_limits::check_scene(scene, &limits)?;
+        if let Some(scene) = scene {
+            crate::render::device_limits::check_scene(scene, &limits)?;
+        }
         let device_max = device.info().max_multiview_view_count as usize;
         let max_views = options
             .views_per_pass
@@ -258,17 +288,21 @@ impl Renderer {
         let stored: Option<StoredDepthFilter> = options.filter.map(|k| cal.stored_depth_filter(k));
         let fused = options.placement == Placement::Fused;
         let in_flight = options.frames_in_flight.max(1);
-        let scene_pass = ScenePass::new(
-            device,
-            &layout,
-            scene,
-            &colour,
-            &depth,
-            stored.as_ref(),
-            fused,
-            in_flight,
-        )?;
-        let filter = if fused {
+        let scene_pass = scene
+            .map(|scene| {
+                ScenePass::new(
+                    device,
+                    &layout,
+                    scene,
+                    &colour,
+                    &depth,
+                    stored.as_ref(),
+                    fused,
+                    in_flight,
+                )
+            })
+            .transpose()?;
+        let filter = if fused || scene.is_none() {
             None
         } else {
             Some(FilterPass::new(
@@ -367,20 +401,23 @@ impl Renderer {
         onscreen: Option<Onscreen>,
     ) -> Result<()> {
         let slot = frame.slot;
-        let scene = match work.map_or(0, |w| w.scene) {
-            0 => &mut self.scene,
-            i => self
-                .more_scenes
-                .get_mut(i - 1)
-                .with_context(|| format!("no scene {i}"))?,
+        let mut scene = match work.map_or(0, |w| w.scene) {
+            0 => self.scene.as_mut(),
+            i => Some(
+                self.more_scenes
+                    .get_mut(i - 1)
+                    .with_context(|| format!("no scene {i}"))?,
+            ),
         };
-        if let Some(t) = work.and_then(|w| w.time_s) {
-            scene.set_time(slot, t)?;
+        if let (Some(t), Some(s)) = (work.and_then(|w| w.time_s), scene.as_deref_mut()) {
+            s.set_time(slot, t)?;
         }
-        let scene = &*scene;
+        let scene = scene.map(|s| &*s);
         let mut steps: Vec<Step<'_>> = Vec::new();
         if let Some(w) = work {
-            steps.extend(scene.steps(slot));
+            if let Some(scene) = scene {
+                steps.extend(scene.steps(slot));
+            }
             if let Some(f) = &self.filter {
                 steps.extend(f.steps());
             }
@@ -428,10 +465,10 @@ impl Renderer {
         self.ring.wait_all()
     }
 
-    /// Replaces the layers with `layers` (e.g. a decomposition's, same
-    /// extent and count) and runs the present pass alone over them; the
-    /// display image then shows exactly those layers.
-    pub fn present_layers(&mut self, layers: &Layers) -> Result<FrameTimes> {
+    /// Replaces the layers with `layers` (same extent and count) after the
+    /// frames in flight, for the frames that follow (a renderer made by
+    /// `for_layers` then shows them; one with a scene draws over them).
+    pub fn replace_layers(&mut self, layers: &Layers) -> Result<()> {
         if layers.extent != self.layout.extent || layers.count != self.layout.layers() {
             anyhow::bail!(
                 "present_layers: {} layers of {:?} given, the layout has {} of {:?}",
@@ -457,6 +494,14 @@ impl Renderer {
         self.ring.wait_all()?;
         self.colour.upload(&bytes, Access::ShaderRead)?;
         self.recorder.adopt(&self.colour, Access::ShaderRead);
+        Ok(())
+    }
+
+    /// Replaces the layers with `layers` (e.g. a decomposition's, same
+    /// extent and count) and runs the present pass alone over them; the
+    /// display image then shows exactly those layers.
+    pub fn present_layers(&mut self, layers: &Layers) -> Result<FrameTimes> {
+        self.replace_layers(layers)?;
         let start = Instant::now();
         let frame = self.begin()?;
         let steps = self.present.steps(None);
@@ -469,6 +514,12 @@ impl Renderer {
         t.cpu_ms = start.elapsed().as_secs_f64() * 1e3;
         t.gpu_ms = t.present_ms;
         Ok(t)
+    }
+
+    /// Tiles of `cal` (the layout's, with other warps) from the next frame
+    /// on: frames already recorded keep the ones they were recorded with.
+    pub fn set_tiles(&mut self, cal: &Calibration) {
+        self.present.set_tiles(cal);
     }
 
     /// The weighted layers of the last frame, linear RGBA.
@@ -538,22 +589,22 @@ impl Renderer {
 
     /// The scene pass's fragment shader has a texture path.
     pub fn scene_textured(&self) -> bool {
-        self.scene.textured()
+        self.scene.as_ref().is_some_and(|s| s.textured())
     }
 
     /// The optional paths the scene pass's fragment shader was built with.
     pub fn scene_variant(&self) -> crate::passes::scene_pass::SceneVariant {
-        self.scene.variant()
+        self.scene.as_ref().map(|s| s.variant()).unwrap_or_default()
     }
 
     /// Texture images the scene pass uploaded (0: no image, sampler or set).
     pub fn scene_texture_images(&self) -> usize {
-        self.scene.texture_images()
+        self.scene.as_ref().map_or(0, |s| s.texture_images())
     }
 
     /// The scene pass uploads object transforms each frame.
     pub fn scene_animated(&self) -> bool {
-        self.scene.animated()
+        self.scene.as_ref().is_some_and(|s| s.animated())
     }
 
     pub fn device(&self) -> &Arc<Device> {
