@@ -1079,6 +1079,7 @@ fn a_pattern_runs_under_a_compositor() {
     let path = temp("pattern");
     let s = stats(
         &w.run(&[
+            "--skip-sync-test",
             "--calibration",
             &laptop(),
             "--pattern",
@@ -1108,6 +1109,7 @@ fn levels_are_logged_with_when_each_was_shown() {
     let log = temp("levels").with_extension("csv");
     let stats_path = temp("levels-stats");
     let o = w.run(&[
+        "--skip-sync-test",
         "--calibration",
         &laptop(),
         "--pattern",
@@ -1173,6 +1175,7 @@ fn a_replayed_alignment_saves_what_a_hand_edit_would() {
     )
     .unwrap();
     let o = w.run(&[
+        "--skip-sync-test",
         "--calibration",
         cal.to_str().unwrap(),
         "--align",
@@ -1258,6 +1261,7 @@ fn a_bad_keys_file_is_one_line_and_changes_nothing() {
     let keys = dir.join("keys.txt");
     std::fs::write(&keys, "0 Right\n1 Sideways\n").unwrap();
     let o = w.run(&[
+        "--skip-sync-test",
         "--calibration",
         cal.to_str().unwrap(),
         "--align",
