@@ -1,7 +1,8 @@
 //! `dioptra decompose`: the optimal decomposition of a render's layers
 //! (see `crate::decompose`).
 
-use crate::decompose::problem::{decompose_dir, write_dir, DecomposeError, DecomposeOptions};
+use crate::cli::simulate::{pupil_inputs, ReferenceArg};
+use crate::decompose::problem::{decompose_dir_to, write_dir, DecomposeError, DecomposeOptions};
 use anyhow::Result;
 use clap::Args;
 use std::path::PathBuf;
@@ -38,6 +39,18 @@ pub struct DecomposeArgs {
     /// Print nothing per iteration.
     #[arg(long)]
     pub quiet: bool,
+    /// The fit's targets: `layered` (the render's layers, depth-sliced and
+    /// blurred) or `pupil` (the scene rendered on the GPU from points over
+    /// the pupil, src/sim/pupil_reference.rs).
+    #[arg(long, value_enum, default_value = "layered")]
+    pub reference: ReferenceArg,
+    /// Pupil points per state for `--reference pupil` (default: by the blur).
+    #[arg(long)]
+    pub pupil_samples: Option<usize>,
+    /// The scene the render drew, for `--reference pupil` (default: the one
+    /// its timing.json names).
+    #[arg(long)]
+    pub scene: Option<String>,
 }
 
 /// "D0:D1" as diopters.
@@ -64,12 +77,13 @@ pub fn run(a: &DecomposeArgs) -> Result<()> {
     // Option errors first, before the calibration or any file is read.
     crate::decompose::problem::check_options(&o)?;
     crate::render::output::check_writable(&a.out)?;
+    let pupil_scene = pupil_inputs(a.reference, a.pupil_samples, &a.scene, &a.from)?;
     let cal = match &a.calibration {
         Some(p) => crate::calibration::Calibration::load(p)?,
         None => crate::sim::retina::render_calibration(&a.from)?,
     };
     let quiet = a.quiet;
-    let (layers, report) = decompose_dir(&a.from, &cal, &o, |eye, r| {
+    let progress = |eye: usize, r: &crate::decompose::Iteration| {
         if !quiet {
             eprintln!(
                 "{} eye: iteration {:3}: retinal MSE {:.3e} ({:.2} dB){} {:.0} ms",
@@ -81,13 +95,52 @@ pub fn run(a: &DecomposeArgs) -> Result<()> {
                 r.ms
             )
         }
-    })?;
+    };
+    let (layers, report) = match &pupil_scene {
+        Some(scene) => {
+            use crate::gpu::context::{ContextOptions, GpuContext};
+            let ctx = GpuContext::new(&ContextOptions::from_env(None))?;
+            let mut targets = |eye: usize,
+                               states: &[f64],
+                               grid: &crate::sim::retina::AngularGrid|
+             -> Result<Vec<crate::sim::blur::Rgb>> {
+                let p = crate::sim::pupil_reference::pupil_reference_stack(
+                    &ctx.device,
+                    &cal,
+                    scene,
+                    eye,
+                    states,
+                    a.pupil_mm,
+                    grid,
+                    a.pupil_samples,
+                )?;
+                for s in &p.states {
+                    eprintln!(
+                        "{} eye: pupil-sampled target at {:.3} D: K = {}, {:.0} ms",
+                        crate::calibration::EYE_NAMES[eye],
+                        s.accommodation_d,
+                        s.samples,
+                        s.ms
+                    );
+                }
+                Ok(p.images)
+            };
+            let r = decompose_dir_to(&a.from, &cal, &o, Some(&mut targets), progress)?;
+            ctx.check_validation()?;
+            r
+        }
+        None => decompose_dir_to(&a.from, &cal, &o, None, progress)?,
+    };
     write_dir(&a.out, &a.from, &cal, &layers, &report)?;
+    let against = match a.reference {
+        ReferenceArg::Layered => "the layered reference",
+        ReferenceArg::Pupil => "the pupil-sampled reference",
+    };
     for e in &report.eyes {
         let first = &e.iterations[0];
         let last = e.iterations.last().unwrap();
         println!(
-            "{} eye, grid {} x {}: retinal PSNR over the fit states {:.2} dB (tent) -> {:.2} dB after {} iterations, {:.0} ms ({:.0} ms setup)",
+            "{} eye, grid {} x {}: retinal PSNR over the fit states against {against} {:.2} dB (tent) -> {:.2} dB after {} iterations, {:.0} ms ({:.0} ms setup)",
             e.eye,
             e.grid[0],
             e.grid[1],

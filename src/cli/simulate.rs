@@ -55,6 +55,19 @@ pub struct StackArgs {
     pub measure_skips: bool,
     #[arg(long, value_enum, default_value = "frequency")]
     pub engine: EngineArg,
+    /// What the display is scored against: `layered` (the render's layers,
+    /// depth-sliced and blurred) or `pupil` (the scene rendered on the GPU
+    /// from points over the pupil: exact geometric optics, occlusions too).
+    #[arg(long, value_enum, default_value = "layered")]
+    pub reference: ReferenceArg,
+    /// Pupil points per state for `--reference pupil` (default: by the
+    /// state's largest blur, one per pixel of the blur disc, at most 1024).
+    #[arg(long)]
+    pub pupil_samples: Option<usize>,
+    /// The scene the render drew, for `--reference pupil` (default: the one
+    /// its timing.json names).
+    #[arg(long)]
+    pub scene: Option<String>,
     /// Folder for stack.json and stack.png (default: no files).
     #[arg(long)]
     pub out: Option<PathBuf>,
@@ -127,6 +140,84 @@ impl EngineArg {
     }
 }
 
+/// The real-scene reference.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ReferenceArg {
+    Layered,
+    Pupil,
+}
+
+/// The pupil reference's inputs, checked before any work: the scene (from
+/// `--scene` or the render's timing.json) and the sample count.
+pub(crate) fn pupil_inputs(
+    reference: ReferenceArg,
+    samples: Option<usize>,
+    scene: &Option<String>,
+    dir: &Path,
+) -> Result<Option<crate::scene::Scene>> {
+    use crate::sim::pupil_reference::MAX_REQUESTED_SAMPLES;
+    if reference != ReferenceArg::Pupil {
+        if samples.is_some() {
+            bail!("--pupil-samples: only with --reference pupil");
+        }
+        if scene.is_some() {
+            bail!("--scene: only with --reference pupil");
+        }
+        return Ok(None);
+    }
+    if let Some(k) = samples {
+        if !(1..=MAX_REQUESTED_SAMPLES).contains(&k) {
+            bail!("--pupil-samples: must be 1 to {MAX_REQUESTED_SAMPLES}, got {k}");
+        }
+    }
+    let spec = match scene {
+        Some(s) => s.clone(),
+        None => {
+            let path = dir.join("timing.json");
+            let text = std::fs::read_to_string(&path)
+                .with_context(|| format!("{}: cannot read", path.display()))?;
+            let v: serde_json::Value = serde_json::from_str(&text)
+                .with_context(|| format!("{}: not JSON", path.display()))?;
+            v["scene"]
+                .as_str()
+                .with_context(|| {
+                    format!("{}: scene: no scene named (give --scene)", path.display())
+                })?
+                .to_string()
+        }
+    };
+    let scene = crate::scene::load::load_scene(&spec).with_context(|| {
+        format!("--scene: {spec} (the scene the render drew is needed for --reference pupil)")
+    })?;
+    Ok(Some(scene))
+}
+
+/// The pupil-sampled stack of `eye` at `states_d`, with validation checked.
+fn pupil_stack(
+    cal: &crate::calibration::Calibration,
+    scene: &crate::scene::Scene,
+    eye: usize,
+    states_d: &[f64],
+    pupil_mm: f64,
+    samples: Option<usize>,
+) -> Result<crate::sim::pupil_reference::PupilStack> {
+    use crate::gpu::context::{ContextOptions, GpuContext};
+    let ctx = GpuContext::new(&ContextOptions::from_env(None))?;
+    let grid = retina::eye_grid(cal, eye);
+    let stack = crate::sim::pupil_reference::pupil_reference_stack(
+        &ctx.device,
+        cal,
+        scene,
+        eye,
+        states_d,
+        pupil_mm,
+        &grid,
+        samples,
+    )?;
+    ctx.check_validation()?;
+    Ok(stack)
+}
+
 #[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
 pub enum MethodArg {
     Auto,
@@ -161,9 +252,24 @@ pub struct RetinaArgs {
     /// kernels, FFT for large).
     #[arg(long, value_enum, default_value = "auto")]
     pub method: MethodArg,
-    /// The retinal image: linear 16-bit RGB PNG on the common angular grid.
+    /// The retinal image: linear 16-bit RGB PNG on the common angular grid
+    /// (with `--reference pupil`: the pupil-sampled image of the scene).
     #[arg(long)]
     pub out: PathBuf,
+    /// What the display is scored against: `layered` (the render's layers,
+    /// depth-sliced and blurred) or `pupil` (the scene rendered on the GPU
+    /// from points over the pupil: exact geometric optics, occlusions too).
+    #[arg(long, value_enum, default_value = "layered")]
+    pub reference: ReferenceArg,
+    /// Pupil points per state for `--reference pupil` (default: by the
+    /// state's largest blur, one per pixel of the blur disc, at most 1024).
+    #[arg(long)]
+    pub pupil_samples: Option<usize>,
+    /// The scene the render drew, for `--reference pupil` (default: the one
+    /// its timing.json names).
+    #[arg(long)]
+    pub scene: Option<String>,
+
     /// Time each skipped convolution once on the full grid (default: time it
     /// on a crop and scale by pixel count).
     #[arg(long)]
@@ -318,6 +424,7 @@ fn retina_cmd(a: &RetinaArgs) -> Result<()> {
             a.accommodation_d
         );
     }
+    let pupil_scene = pupil_inputs(a.reference, a.pupil_samples, &a.scene, &a.from)?;
     let cal = match &a.calibration {
         Some(p) => crate::calibration::Calibration::load(p)?,
         None => retina::render_calibration(&a.from)?,
@@ -347,8 +454,63 @@ fn retina_cmd(a: &RetinaArgs) -> Result<()> {
     // The work itself: the time spent estimating skips is not in `ms`.
     let blur_ms = reports.iter().map(|r| r.ms).sum::<f64>();
     let (skipped, saved_ms) = retina::skip_totals(&reports);
-    write_file(&a.out, &retina::png_linear16(&img)?)?;
     let g = stack.grid;
+    if let Some(scene) = &pupil_scene {
+        let p = pupil_stack(
+            &cal,
+            scene,
+            eye,
+            &[a.accommodation_d],
+            a.pupil_mm,
+            a.pupil_samples,
+        )?;
+        let (exact, st) = (&p.images[0], &p.states[0]);
+        let psnr = crate::sim::stack::psnr(
+            &crate::sim::stack::luminance(&img),
+            &crate::sim::stack::luminance(exact),
+        );
+        write_file(&a.out, &retina::png_linear16(exact)?)?;
+        if a.json {
+            println!(
+                "{}",
+                serde_json::json!({
+                    "eye": stack.eye,
+                    "grid": g,
+                    "accommodation_d": a.accommodation_d,
+                    "pupil_mm": a.pupil_mm,
+                    "reference": "pupil",
+                    "pupil": st,
+                    "raster": p.raster,
+                    "setup_ms": p.setup_ms,
+                    "display_psnr_db": psnr,
+                    "out": a.out.display().to_string(),
+                })
+            );
+        } else {
+            println!(
+                "{} eye, focused at {} D, {} mm pupil: {} x {} px at {:.3} arcmin per px",
+                stack.eye, a.accommodation_d, a.pupil_mm, g.width, g.height, g.arcmin_per_px
+            );
+            println!(
+                "pupil-sampled reference: K = {}{} (largest blur {:.1} px; error on a unit step edge <= {:.3}), {:.0} ms ({:.0} ms setup, raster {} x {})",
+                st.samples,
+                if st.requested { ", as asked" } else { "" },
+                st.max_blur_px,
+                st.step_error_bound,
+                st.ms,
+                p.setup_ms,
+                p.raster[0],
+                p.raster[1]
+            );
+            println!(
+                "the display's retinal image ({} engine) against it: PSNR {psnr:.2} dB; wrote {} (the pupil-sampled image)",
+                o.engine.name(),
+                a.out.display()
+            );
+        }
+        return Ok(());
+    }
+    write_file(&a.out, &retina::png_linear16(&img)?)?;
     if a.json {
         println!(
             "{}",
@@ -423,6 +585,7 @@ fn stack_cmd(a: &StackArgs) -> Result<()> {
         EyeArg::Left => 0,
         EyeArg::Right => 1,
     };
+    let pupil_scene = pupil_inputs(a.reference, a.pupil_samples, &a.scene, &a.from)?;
     let o = stack::StackOptions {
         states: a.states,
         pupil_mm: a.pupil_mm,
@@ -436,12 +599,32 @@ fn stack_cmd(a: &StackArgs) -> Result<()> {
         },
         engine: a.engine.engine(),
     };
+    let cal_of = |dir: &Path| -> Result<crate::calibration::Calibration> {
+        match &a.calibration {
+            Some(p) => Ok(crate::calibration::Calibration::load(p)?),
+            None => retina::render_calibration(dir),
+        }
+    };
+    // One pupil-sampled stack for every run: the same scene and states.
+    let pupil = match &pupil_scene {
+        Some(scene) => {
+            let cal = cal_of(&a.from)?;
+            let planes_d: Vec<f64> = cal.planes.iter().map(|p| p.diopters()).collect();
+            let states_d = stack::accommodation_states(&planes_d, a.margin_d, a.states);
+            Some(pupil_stack(
+                &cal,
+                scene,
+                eye,
+                &states_d,
+                a.pupil_mm,
+                a.pupil_samples,
+            )?)
+        }
+        None => None,
+    };
     let one = |dir: &Path| -> Result<stack::StackReport> {
-        let cal = match &a.calibration {
-            Some(p) => crate::calibration::Calibration::load(p)?,
-            None => retina::render_calibration(dir)?,
-        };
-        stack::run_stack(dir, &cal, eye, &o)
+        let cal = cal_of(dir)?;
+        stack::run_stack_against(dir, &cal, eye, &o, pupil.as_ref())
     };
     let mut dirs = vec![a.from.clone()];
     dirs.extend(a.compare_box.iter().cloned());
@@ -482,10 +665,51 @@ fn stack_cmd(a: &StackArgs) -> Result<()> {
         return Ok(());
     }
     print!("{}", side_by_side(&runs));
+    if let Some(p) = &pupil {
+        print!("{}", layered_vs_pupil(p, &reports[0]));
+    }
     if let Some(out) = &a.out {
         println!("wrote {}", out.join("stack.{json,png}").display());
     }
     Ok(())
+}
+
+/// The pupil-sampled reference's cost per state and the layered reference's
+/// error against it.
+pub fn layered_vs_pupil(
+    p: &crate::sim::pupil_reference::PupilStack,
+    r: &crate::sim::stack::StackReport,
+) -> String {
+    use std::fmt::Write as _;
+    let mut t = String::new();
+    let _ = writeln!(
+        t,
+        "pupil-sampled reference (the scores above are against it): raster {} x {}, {:.0} ms setup",
+        p.raster[0], p.raster[1], p.setup_ms
+    );
+    let _ = writeln!(
+        t,
+        "  accom_D |     K |  blur_px | step_err_bound |     ms | layered vs pupil: PSNR_dB  worst  worst_near_depth_edges (edge px %)"
+    );
+    for s in &r.states {
+        let (Some(ps), Some(e)) = (&s.pupil, &s.layered_vs_pupil) else {
+            continue;
+        };
+        let _ = writeln!(
+            t,
+            "  {:7.3} | {:5} | {:8.1} | {:14.4} | {:6.0} | {:>24.2}  {:.4}  {:.4} ({:.1} %)",
+            s.accommodation_d,
+            ps.samples,
+            ps.max_blur_px,
+            ps.step_error_bound,
+            ps.ms,
+            e.psnr_db,
+            e.worst,
+            e.worst_near_edges,
+            100.0 * e.edge_fraction
+        );
+    }
+    t
 }
 
 /// The runs' scores side by side, one row per accommodation state (rows
@@ -496,8 +720,8 @@ pub fn side_by_side(runs: &[(String, &crate::sim::stack::StackReport)]) -> Strin
     for (k, (d, r)) in runs.iter().enumerate() {
         let _ = writeln!(
             t,
-            "[{k}] {}: {d}: {} eye, {} engine, {} mm pupil, grid {} x {} at {:.3} arcmin/px, median depth {:.3} D, {} reference slice(s)",
-            r.filter, r.eye, r.engine.name(), r.pupil_mm, r.grid.width, r.grid.height, r.grid.arcmin_per_px, r.median_d, r.slices_d.len()
+            "[{k}] {}: {d}: {} eye, {} engine, {} mm pupil, grid {} x {} at {:.3} arcmin/px, median depth {:.3} D, {} reference slice(s), scored against the {} reference",
+            r.filter, r.eye, r.engine.name(), r.pupil_mm, r.grid.width, r.grid.height, r.grid.arcmin_per_px, r.median_d, r.slices_d.len(), r.reference
         );
         let n = r.states.len().max(1) as f64;
         let _ = writeln!(

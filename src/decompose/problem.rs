@@ -9,7 +9,8 @@ use super::resampler::Resampler;
 use super::{solve, Iteration};
 use crate::calibration::{Calibration, EYE_NAMES};
 use crate::render::output::{png_rgb16, OutputSet};
-use crate::sim::retina::{load_eye, read_png_linear};
+use crate::sim::blur::Rgb;
+use crate::sim::retina::{load_eye, read_png_linear, AngularGrid};
 use crate::sim::spectral::{max_blur_px, plan_for, Channels, SpectralReference};
 use crate::sim::stack::{accommodation_states, load_reference, slices};
 use anyhow::{Context, Result};
@@ -197,27 +198,63 @@ pub fn eye_problem(
     eye: usize,
     o: &DecomposeOptions,
 ) -> Result<EyeProblem> {
+    eye_problem_with(dir, cal, eye, o, None)
+}
+
+/// Per eye, the fit's targets in place of the layered reference: given the
+/// eye, the fit states and the eye's grid, one retinal image per state
+/// (e.g. `crate::sim::pupil_reference::pupil_reference_stack`'s).
+pub type TargetImages<'a> = &'a mut dyn FnMut(usize, &[f64], &AngularGrid) -> Result<Vec<Rgb>>;
+
+/// [`eye_problem`] with `targets` (one per fit state, on the eye's grid)
+/// instead of the layered reference's retinal images.
+pub fn eye_problem_with(
+    dir: &Path,
+    cal: &Calibration,
+    eye: usize,
+    o: &DecomposeOptions,
+    targets: Option<Vec<Rgb>>,
+) -> Result<EyeProblem> {
     let t0 = Instant::now();
     let stack = load_eye(dir, cal, eye)?;
-    let reference = load_reference(dir, cal, eye, &stack)?;
-    let sl = slices(&reference.depth_d, o.max_slices);
     let g = stack.grid;
     let pupil_m = o.pupil_mm * 1e-3;
     let states_d = fit_states(cal, o);
     let planes_d: Vec<f64> = stack.planes.iter().map(|p| p.diopters).collect();
-    let mut ds = planes_d.clone();
-    ds.extend(&sl.diopters);
-    let plan = plan_for(&g, max_blur_px(&g, pupil_m, &ds, &states_d));
-    let sref = SpectralReference::new(
-        &reference.image,
-        &sl.diopters,
-        &sl.of_pixel,
-        &g,
-        plan.clone(),
-        Channels::Rgb,
-    );
-    let targets: Images = states_d.iter().map(|&a| sref.retinal(pupil_m, a)).collect();
-    drop(sref);
+    // The plan pads by the largest blur the problem meets (the layered
+    // reference's slices too, where it makes the targets).
+    let (targets, plan): (Images, _) = match targets {
+        Some(t) => {
+            if t.len() != states_d.len()
+                || t.iter().any(|i| (i.width, i.height) != (g.width, g.height))
+            {
+                anyhow::bail!(
+                    "the targets are not one image per fit state on the eye's {} x {} grid",
+                    g.width,
+                    g.height
+                );
+            }
+            let plan = plan_for(&g, max_blur_px(&g, pupil_m, &planes_d, &states_d));
+            (t.iter().map(|i| Channels::Rgb.split(&i.px)).collect(), plan)
+        }
+        None => {
+            let reference = load_reference(dir, cal, eye, &stack)?;
+            let sl = slices(&reference.depth_d, o.max_slices);
+            let mut ds = planes_d.clone();
+            ds.extend(&sl.diopters);
+            let plan = plan_for(&g, max_blur_px(&g, pupil_m, &ds, &states_d));
+            let sref = SpectralReference::new(
+                &reference.image,
+                &sl.diopters,
+                &sl.of_pixel,
+                &g,
+                plan.clone(),
+                Channels::Rgb,
+            );
+            let t = states_d.iter().map(|&a| sref.retinal(pupil_m, a)).collect();
+            (t, plan)
+        }
+    };
     let mut start = Vec::new();
     let mut resamplers = Vec::new();
     let mut layer_sizes = Vec::new();
@@ -278,14 +315,34 @@ pub fn decompose_dir(
     dir: &Path,
     cal: &Calibration,
     o: &DecomposeOptions,
+    progress: impl FnMut(usize, &Iteration),
+) -> Result<(Vec<(Images, Vec<[usize; 2]>)>, DecomposeReport)> {
+    decompose_dir_to(dir, cal, o, None, progress)
+}
+
+/// [`decompose_dir`] fitting `targets` where given (see [`TargetImages`]).
+pub fn decompose_dir_to(
+    dir: &Path,
+    cal: &Calibration,
+    o: &DecomposeOptions,
+    mut targets: Option<TargetImages<'_>>,
     mut progress: impl FnMut(usize, &Iteration),
 ) -> Result<(Vec<(Images, Vec<[usize; 2]>)>, DecomposeReport)> {
     check(dir, cal, o)?;
     let t0 = Instant::now();
     let mut layers = Vec::new();
     let mut eyes = Vec::new();
+    let pupil_targets = targets.is_some();
     for eye in 0..EYE_NAMES.len() {
-        let p = eye_problem(dir, cal, eye, o)?;
+        let given = match targets.as_mut() {
+            Some(f) => Some(f(
+                eye,
+                &fit_states(cal, o),
+                &crate::sim::retina::eye_grid(cal, eye),
+            )?),
+            None => None,
+        };
+        let p = eye_problem_with(dir, cal, eye, o, given)?;
         let t1 = Instant::now();
         let (x, history) = solve(
             &p.op,
@@ -318,7 +375,11 @@ pub fn decompose_dir(
             states_d: fit_states(cal, o),
             pupil_mm: o.pupil_mm,
             bounds: bounds(cal),
-            method: "monotone FISTA (projected gradient with momentum), step 1/L, from the render's layers; targets: the depth-aware reference (frequency engine, RGB)",
+            method: if pupil_targets {
+                "monotone FISTA (projected gradient with momentum), step 1/L, from the render's layers; targets: the given retinal images (the pupil-sampled reference)"
+            } else {
+                "monotone FISTA (projected gradient with momentum), step 1/L, from the render's layers; targets: the depth-aware reference (frequency engine, RGB)"
+            },
             eyes,
             total_ms,
             ms_per_iteration: solve / iters.max(1) as f64,

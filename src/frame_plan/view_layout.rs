@@ -51,43 +51,18 @@ impl ViewLayout {
             let s = v.tile.layer_size();
             [e[0].max(s[0]), e[1].max(s[1])]
         });
-        // Up to 4 layer widths of guard band on each side, as the device allows.
-        let guard = |e: u32, max: u32| ((max.saturating_sub(e) / 2) / e.max(1)).min(4) * e;
-        let g = [
-            guard(extent[0], max_viewport[0]),
-            guard(extent[1], max_viewport[1]),
-        ];
-        let viewport_offset = [-(g[0] as i32), -(g[1] as i32)];
-        let viewport_size = [extent[0] + 2 * g[0], extent[1] + 2 * g[1]];
+        let (viewport_offset, viewport_size) = guard_band(extent, max_viewport, 4);
         let views = views_cal
             .iter()
             .map(|v| {
                 let size = v.tile.layer_size();
-                // The plane's NDC [-1, 1] must land on pixels [0, size] of a
-                // viewport at offset o and of size V: x' = a x + b (and y), with
-                // a = size / V, b = (size - 2 o) / V - 1; in clip space
-                // x'_c = a x_c + b w_c.
-                let fold = |i: usize| {
-                    let (sz, o, vs) = (
-                        size[i] as f64,
-                        viewport_offset[i] as f64,
-                        viewport_size[i] as f64,
-                    );
-                    (sz / vs, (sz - 2.0 * o) / vs - 1.0)
-                };
-                let ((ax, bx), (ay, by)) = (fold(0), fold(1));
-                let shrink = DMat4::from_cols(
-                    DVec4::new(ax, 0.0, 0.0, 0.0),
-                    DVec4::new(0.0, ay, 0.0, 0.0),
-                    DVec4::new(0.0, 0.0, 1.0, 0.0),
-                    DVec4::new(bx, by, 0.0, 1.0),
-                );
                 ViewParams {
                     eye: v.eye,
                     plane: v.plane,
                     eye_position: v.frustum.eye.as_vec3(),
                     layer_size: size,
-                    matrix: (shrink * v.frustum.matrix()).as_mat4(),
+                    matrix: (fold(size, viewport_offset, viewport_size) * v.frustum.matrix())
+                        .as_mat4(),
                 }
             })
             .collect::<Vec<_>>();
@@ -109,6 +84,106 @@ impl ViewLayout {
     pub fn layers(&self) -> usize {
         self.views.len()
     }
+
+    /// Whether some vertex of `scene` (at rest) lies outside view `v`'s
+    /// guard band (within 2 %) or nearer than its near clip, so that its
+    /// primitives would be clipped: on lavapipe (Mesa 22.3) a clipped
+    /// primitive is lost in every view of a multiview pass but the first.
+    pub fn clips(&self, scene: &crate::scene::Scene, v: usize) -> bool {
+        let m = self.views[v].matrix;
+        scene.objects.iter().any(|o| {
+            let mm = m * o.model;
+            scene.meshes[o.mesh].vertices.iter().any(|p| {
+                let c = mm * Vec3::from(p.position).extend(1.0);
+                let w = 0.98 * c.w;
+                !(c.w > 0.0 && c.x.abs() <= w && c.y.abs() <= w && c.z <= c.w)
+            })
+        })
+    }
+
+    /// Views that all draw a whole `extent` raster, each from its own
+    /// viewpoint (eye position, head frame -> clip): the pupil reference's
+    /// samples (src/sim/pupil_reference.rs). `eye` and `plane` are 0.
+    /// `groups`: numbers of consecutive views (summing to all of them) that
+    /// no multiview pass spans.
+    pub fn uniform(
+        extent: [u32; 2],
+        views: &[(Vec3, DMat4)],
+        groups: &[usize],
+        max_views: usize,
+        max_viewport: [u32; 2],
+    ) -> Self {
+        // As wide a guard band as the device allows: a pupil view often
+        // looks at geometry far beyond its small field.
+        let (viewport_offset, viewport_size) = guard_band(extent, max_viewport, u32::MAX);
+        let fold = fold(extent, viewport_offset, viewport_size);
+        let views: Vec<ViewParams> = views
+            .iter()
+            .map(|&(eye_position, m)| ViewParams {
+                eye: 0,
+                plane: 0,
+                eye_position,
+                layer_size: extent,
+                matrix: (fold * m).as_mat4(),
+            })
+            .collect();
+        let max_views = max_views.max(1);
+        let mut passes = Vec::new();
+        let mut start = 0;
+        for &n in groups {
+            let end = (start + n).min(views.len());
+            passes.extend(
+                (start..end)
+                    .step_by(max_views)
+                    .map(|s| s..(s + max_views).min(end)),
+            );
+            start = end;
+        }
+        ViewLayout {
+            extent,
+            viewport_offset,
+            viewport_size,
+            views,
+            planes: 1,
+            passes,
+        }
+    }
+}
+
+/// Up to `most` layer widths of guard band on each side, as the device
+/// allows: the viewport's offset (negative) and size.
+fn guard_band(extent: [u32; 2], max_viewport: [u32; 2], most: u32) -> ([i32; 2], [u32; 2]) {
+    let guard = |e: u32, max: u32| ((max.saturating_sub(e) / 2) / e.max(1)).min(most) * e;
+    let g = [
+        guard(extent[0], max_viewport[0]),
+        guard(extent[1], max_viewport[1]),
+    ];
+    (
+        [-(g[0] as i32), -(g[1] as i32)],
+        [extent[0] + 2 * g[0], extent[1] + 2 * g[1]],
+    )
+}
+
+/// The map from a view's NDC onto pixels [0, size] of the guard-band
+/// viewport: the plane's NDC [-1, 1] must land there through a viewport at
+/// offset o and of size V: x' = a x + b (and y), with a = size / V,
+/// b = (size - 2 o) / V - 1; in clip space x'_c = a x_c + b w_c.
+fn fold(size: [u32; 2], viewport_offset: [i32; 2], viewport_size: [u32; 2]) -> DMat4 {
+    let f = |i: usize| {
+        let (sz, o, vs) = (
+            size[i] as f64,
+            viewport_offset[i] as f64,
+            viewport_size[i] as f64,
+        );
+        (sz / vs, (sz - 2.0 * o) / vs - 1.0)
+    };
+    let ((ax, bx), (ay, by)) = (f(0), f(1));
+    DMat4::from_cols(
+        DVec4::new(ax, 0.0, 0.0, 0.0),
+        DVec4::new(0.0, ay, 0.0, 0.0),
+        DVec4::new(0.0, 0.0, 1.0, 0.0),
+        DVec4::new(bx, by, 0.0, 1.0),
+    )
 }
 
 #[cfg(test)]

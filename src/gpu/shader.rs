@@ -32,6 +32,7 @@ pub static SHADER_SOURCES: &[(&str, &str)] = shader_sources![
     "present.comp",
     "present.vert",
     "present.frag",
+    "pupil_accumulate.comp",
 ];
 
 /// Embedded source of `shaders/<name>`.

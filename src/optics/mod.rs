@@ -4,6 +4,7 @@
 pub mod depth_filter;
 pub mod frustum;
 pub mod intensity;
+pub mod pupil;
 pub mod transfer;
 
 pub use depth_filter::{FilterError, FilterKind, PlaneStack, PlaneWeights, StoredDepthFilter};

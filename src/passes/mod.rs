@@ -8,6 +8,7 @@ pub mod copy_pass;
 pub mod filter_params;
 pub mod filter_pass;
 pub mod present_pass;
+pub mod pupil_pass;
 pub mod scene_background;
 pub mod scene_geometry;
 pub mod scene_objects;
@@ -20,6 +21,7 @@ pub use blit_pass::{BlitPass, SwapTarget};
 pub use copy_pass::CopyPass;
 pub use filter_pass::FilterPass;
 pub use present_pass::{PresentForm, PresentPass};
+pub use pupil_pass::PupilPass;
 pub use scene_pass::ScenePass;
 
 /// Workgroup side of the compute passes (shaders use local_size 8 x 8).

@@ -145,6 +145,37 @@ impl ScenePass {
         fused: bool,
         slots: usize,
     ) -> Result<Self> {
+        Self::build(
+            device, layout, scene, colour, depth, filter, fused, slots, false,
+        )
+    }
+
+    /// Unfiltered radiance, one frame slot, and every multiview pass drawing
+    /// into the first layers of `colour` and `depth` (as many as its views),
+    /// one pass at a time ([`Self::pass_steps`]): many views through a few
+    /// layers, for the pupil reference (src/passes/pupil_pass.rs).
+    pub fn reusing_layers(
+        device: &Arc<Device>,
+        layout: &ViewLayout,
+        scene: &Scene,
+        colour: &Arc<Image>,
+        depth: &Arc<Image>,
+    ) -> Result<Self> {
+        Self::build(device, layout, scene, colour, depth, None, false, 1, true)
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn build(
+        device: &Arc<Device>,
+        layout: &ViewLayout,
+        scene: &Scene,
+        colour: &Arc<Image>,
+        depth: &Arc<Image>,
+        filter: Option<&StoredDepthFilter>,
+        fused: bool,
+        slots: usize,
+        reuse_layers: bool,
+    ) -> Result<Self> {
         let geometry = SceneGeometry::new(device, scene)?;
         let objects = SceneObjects::new(device, scene, slots)?;
         let storage = vk::BufferUsageFlags::STORAGE_BUFFER;
@@ -198,8 +229,9 @@ impl ScenePass {
         let mut colour_views = Vec::new();
         let mut depth_views = Vec::new();
         for r in &layout.passes {
-            colour_views.push(colour.range_view(r.start as u32, r.len() as u32)?);
-            depth_views.push(depth.range_view(r.start as u32, r.len() as u32)?);
+            let first = if reuse_layers { 0 } else { r.start as u32 };
+            colour_views.push(colour.range_view(first, r.len() as u32)?);
+            depth_views.push(depth.range_view(first, r.len() as u32)?);
         }
         Ok(ScenePass {
             pipelines,
@@ -381,7 +413,47 @@ impl ScenePass {
         steps
     }
 
+    /// Multiview passes (see [`Self::reusing_layers`]).
+    pub fn pass_count(&self) -> usize {
+        self.passes.len()
+    }
+
+    /// Multiview pass `k` alone, with its background clear, into the first
+    /// layers (built by [`Self::reusing_layers`]).
+    pub fn pass_steps(&self, slot: usize, k: usize) -> Vec<Step<'_>> {
+        let mut steps = Vec::new();
+        let r = self.passes[k].clone();
+        if let Some(bg) = &self.background {
+            steps.push(Step::new(
+                Some("scene"),
+                vec![ImageUse::new(&self.colour, Access::TransferWrite)],
+                move |cmd| {
+                    record_clear(&self.device, cmd, &self.colour, &bg[r]);
+                    Ok(())
+                },
+            ));
+        }
+        steps.push(Step::new(
+            Some("scene"),
+            vec![
+                ImageUse::new(&self.colour, Access::ColorAttachmentWrite),
+                ImageUse::new(&self.depth, Access::DepthAttachmentWrite),
+            ],
+            move |cmd| self.record_passes(cmd, slot, k..k + 1),
+        ));
+        steps
+    }
+
     fn record(&self, cmd: vk::CommandBuffer, slot: usize) -> Result<()> {
+        self.record_passes(cmd, slot, 0..self.passes.len())
+    }
+
+    fn record_passes(
+        &self,
+        cmd: vk::CommandBuffer,
+        slot: usize,
+        which: Range<usize>,
+    ) -> Result<()> {
         let d = &self.device.raw;
         let load = if self.background.is_some() {
             vk::AttachmentLoadOp::LOAD
@@ -390,6 +462,9 @@ impl ScenePass {
         };
         let set = self.sets[slot];
         for (k, r) in self.passes.iter().enumerate() {
+            if !which.contains(&k) {
+                continue;
+            }
             let count = r.len() as u32;
             let colour = [vk::RenderingAttachmentInfo::default()
                 .image_view(self.colour_views[k].raw)

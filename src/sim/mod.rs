@@ -15,6 +15,7 @@ pub mod blur;
 pub mod frequency;
 pub mod otf;
 pub mod plot;
+pub mod pupil_reference;
 pub mod retina;
 pub mod spectral;
 pub mod stack;

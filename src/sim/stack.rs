@@ -313,8 +313,13 @@ pub struct CpdContrast {
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct StateResult {
     pub accommodation_d: f64,
+    /// Against the report's `reference` (layered, or the pupil-sampled one).
     pub psnr_db: f64,
     pub ssim: f64,
+    /// With the pupil-sampled reference: how far the layered one is from it.
+    pub layered_vs_pupil: Option<ReferenceError>,
+    /// With the pupil-sampled reference: its K, cost and error bound.
+    pub pupil: Option<super::pupil_reference::PupilState>,
     pub contrast: Vec<CpdContrast>,
     pub display_ms: f64,
     pub reference_ms: f64,
@@ -325,6 +330,10 @@ pub struct StateResult {
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct StackReport {
     pub eye: String,
+    /// What `psnr_db` and `ssim` are against: "layered" (the depth-sliced
+    /// reference from the render's layers) or "pupil" (the scene
+    /// pupil-sampled on the GPU, src/sim/pupil_reference.rs).
+    pub reference: &'static str,
     pub filter: String,
     /// For a `dioptra decompose` output: its solve, from decompose.json.
     pub decomposition: Option<DecompositionSummary>,
@@ -448,12 +457,130 @@ fn decomposition_summary(dir: &Path, eye: usize) -> Option<DecompositionSummary>
     })
 }
 
-/// The whole comparison for one eye of a render output.
+/// The layered reference's error against the pupil-sampled one, on
+/// luminance (full scale 1).
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct ReferenceError {
+    pub psnr_db: f64,
+    /// Largest |Y_layered - Y_pupil| anywhere.
+    pub worst: f64,
+    /// Largest |Y_layered - Y_pupil| near depth edges (see [`edge_band`]),
+    /// and the fraction of grid pixels that are near one.
+    pub worst_near_edges: f64,
+    pub edge_fraction: f64,
+}
+
+/// A depth step: 4-neighbours more than this apart (D).
+pub const EDGE_STEP_D: f64 = 0.05;
+
+/// Pixels within `radius_px` (square neighbourhood) of a depth step of the
+/// grid's depth map (4-neighbours over [`EDGE_STEP_D`] apart).
+pub fn edge_band(depth_d: &[f32], w: usize, h: usize, radius_px: usize) -> Vec<bool> {
+    let mut step = vec![false; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let d = depth_d[y * w + x] as f64;
+            let far = |x2: usize, y2: usize| (depth_d[y2 * w + x2] as f64 - d).abs() > EDGE_STEP_D;
+            if (x + 1 < w && far(x + 1, y)) || (y + 1 < h && far(x, y + 1)) {
+                step[y * w + x] = true;
+                if x + 1 < w && far(x + 1, y) {
+                    step[y * w + x + 1] = true;
+                }
+                if y + 1 < h && far(x, y + 1) {
+                    step[(y + 1) * w + x] = true;
+                }
+            }
+        }
+    }
+    // Separable dilation: rows, then columns.
+    let r = radius_px as i64;
+    let mut rows = vec![false; w * h];
+    for y in 0..h {
+        let mut last: i64 = i64::MIN / 2;
+        let mut next = vec![i64::MAX / 2; w];
+        let mut n: i64 = i64::MAX / 2;
+        for x in (0..w).rev() {
+            if step[y * w + x] {
+                n = x as i64;
+            }
+            next[x] = n;
+        }
+        for x in 0..w {
+            if step[y * w + x] {
+                last = x as i64;
+            }
+            rows[y * w + x] = x as i64 - last <= r || next[x] - x as i64 <= r;
+        }
+    }
+    let mut out = vec![false; w * h];
+    for x in 0..w {
+        let mut last: i64 = i64::MIN / 2;
+        let mut next = vec![i64::MAX / 2; h];
+        let mut n: i64 = i64::MAX / 2;
+        for y in (0..h).rev() {
+            if rows[y * w + x] {
+                n = y as i64;
+            }
+            next[y] = n;
+        }
+        for y in 0..h {
+            if rows[y * w + x] {
+                last = y as i64;
+            }
+            out[y * w + x] = y as i64 - last <= r || next[y] - y as i64 <= r;
+        }
+    }
+    out
+}
+
+/// The layered reference `layered` against the pupil-sampled `pupil`
+/// (luminance), edges from `depth_d` within `radius_px`.
+pub fn reference_error(
+    layered: &[f64],
+    pupil: &[f64],
+    depth_d: &[f32],
+    w: usize,
+    h: usize,
+    radius_px: usize,
+) -> ReferenceError {
+    let band = edge_band(depth_d, w, h, radius_px);
+    let (mut worst, mut worst_edge, mut n_edge) = (0.0f64, 0.0f64, 0usize);
+    for i in 0..w * h {
+        let e = (layered[i] - pupil[i]).abs();
+        worst = worst.max(e);
+        if band[i] {
+            worst_edge = worst_edge.max(e);
+            n_edge += 1;
+        }
+    }
+    ReferenceError {
+        psnr_db: psnr(layered, pupil),
+        worst,
+        worst_near_edges: worst_edge,
+        edge_fraction: n_edge as f64 / (w * h).max(1) as f64,
+    }
+}
+
+/// The whole comparison for one eye of a render output, against the
+/// layered reference.
 pub fn run_stack(
     dir: &Path,
     cal: &Calibration,
     eye: usize,
     o: &StackOptions,
+) -> Result<StackReport> {
+    run_stack_against(dir, cal, eye, o, None)
+}
+
+/// [`run_stack`], scored against `pupil` where given (its states must be
+/// this stack's [`accommodation_states`], on this eye's grid), with the
+/// layered reference's error against it per state.
+pub fn run_stack_against(
+    dir: &Path,
+    cal: &Calibration,
+    eye: usize,
+    o: &StackOptions,
+    pupil: Option<&super::pupil_reference::PupilStack>,
 ) -> Result<StackReport> {
     if !(o.pupil_mm.is_finite() && o.pupil_mm > 0.0) {
         bail!("pupil must be finite and > 0, got {} mm", o.pupil_mm);
@@ -512,6 +639,16 @@ pub fn run_stack(
     let (mut skipped, mut saved, mut copies) = (0, 0.0, 0);
     let states_d = accommodation_states(&planes_d, o.margin_d, o.states);
     let pupil_m = o.pupil_mm * 1e-3;
+    if let Some(p) = pupil {
+        let same = p.states.len() == states_d.len()
+            && p.states
+                .iter()
+                .zip(&states_d)
+                .all(|(s, a)| (s.accommodation_d - a).abs() < 1e-9);
+        if !same || p.grid != g || p.eye != eye || (p.pupil_mm - o.pupil_mm).abs() > 1e-12 {
+            bail!("the pupil-sampled reference was made for other states, grid, eye or pupil");
+        }
+    }
     // The frequency engine: luminance alone, since only Y is scored.
     let spectral = (o.engine == Engine::Frequency).then(|| {
         let mut ds = planes_d.clone();
@@ -531,7 +668,7 @@ pub fn run_stack(
     let transform_ms = spectral
         .as_ref()
         .map_or(0.0, |(e, r)| e.transform_ms + r.transform_ms);
-    for &a in &states_d {
+    for (si, &a) in states_d.iter().enumerate() {
         let (ld, lr, planes, display_ms, reference_ms) = match &spectral {
             Some((eye, r)) => {
                 let t0 = Instant::now();
@@ -577,10 +714,27 @@ pub fn run_stack(
                 }
             })
             .collect();
+        let (against, layered_vs_pupil, pupil_state) = match pupil {
+            Some(p) => {
+                let lp = luminance(&p.images[si]);
+                // Edges reach as far as the widest blur at this state.
+                let widest = sl
+                    .diopters
+                    .iter()
+                    .map(|&d| retina::blur_arcmin(pupil_m, d - a) / g.arcmin_per_px)
+                    .fold(0.0, f64::max);
+                let radius = (0.5 * widest).ceil() as usize + 1;
+                let err = reference_error(&lr, &lp, &reference.depth_d, g.width, g.height, radius);
+                (lp, Some(err), Some(p.states[si].clone()))
+            }
+            None => (lr, None, None),
+        };
         states.push(StateResult {
             accommodation_d: a,
-            psnr_db: psnr(&ld, &lr),
-            ssim: ssim(&ld, &lr, g.width, g.height),
+            psnr_db: psnr(&ld, &against),
+            ssim: ssim(&ld, &against, g.width, g.height),
+            layered_vs_pupil,
+            pupil: pupil_state,
             contrast,
             display_ms,
             reference_ms,
@@ -589,6 +743,7 @@ pub fn run_stack(
     }
     Ok(StackReport {
         eye: EYE_NAMES[eye].to_string(),
+        reference: if pupil.is_some() { "pupil" } else { "layered" },
         filter: if optimal {
             "optimal"
         } else {
@@ -614,7 +769,15 @@ pub fn run_stack(
         saved_ms: saved,
         skip_timing: o.skip_timing.describe().to_string(),
         reference_slices_copied: copies,
-        contrast_method: if optimal { "computed: |OTF_sum| with each plane's share of the layers' luminance as its weight (the decomposition has no per-depth weights), at the median lit depth, vs the defocus OTF of a real target there; geometric optics" } else { "computed: |OTF_sum| of the render's filter for a sinusoid at the median lit depth (display) vs the defocus OTF of a real target there (reference); geometric optics" },
-        reference_method: "sum of layers at depth-PNG depth, split into depth slices each blurred by its own disc and composited far to near (over)",
+        contrast_method: if optimal {
+            "computed: |OTF_sum| with each plane's share of the layers' luminance as its weight (the decomposition has no per-depth weights), at the median lit depth, vs the defocus OTF of a real target there; geometric optics"
+        } else {
+            "computed: |OTF_sum| of the render's filter for a sinusoid at the median lit depth (display) vs the defocus OTF of a real target there (reference); geometric optics"
+        },
+        reference_method: if pupil.is_some() {
+            "the scene rendered on the GPU from K points over the pupil, each with the off-axis projection through the focus plane, averaged (accumulation-buffer depth of field); the layered reference is scored against it in layered_vs_pupil"
+        } else {
+            "sum of layers at depth-PNG depth, split into depth slices each blurred by its own disc and composited far to near (over)"
+        },
     })
 }
