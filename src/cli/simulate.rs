@@ -659,6 +659,9 @@ fn stack_cmd(a: &StackArgs) -> Result<()> {
             &out.join("stack.png"),
             &crate::sim::plot::stack_png(&series)?,
         )?;
+        if let Some(p) = &pupil {
+            write_pupil_images(out, p, &reports[0])?;
+        }
     }
     if a.json {
         println!("{json}");
@@ -670,6 +673,42 @@ fn stack_cmd(a: &StackArgs) -> Result<()> {
     }
     if let Some(out) = &a.out {
         println!("wrote {}", out.join("stack.{json,png}").display());
+        if pupil.is_some() {
+            println!(
+                "wrote {}",
+                out.join("{pupil,layered-minus-pupil}-<eye>-<state>D.png").display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Per state, `pupil-<eye>-<a>D.png` (the pupil-sampled retinal image,
+/// linear 16-bit RGB) and `layered-minus-pupil-<eye>-<a>D.png` (the layered
+/// reference's luminance error, 16-bit gray: 0.5 + 2 (Y_layered - Y_pupil),
+/// so mid-gray is no error and black or white an error of 0.25 or more).
+fn write_pupil_images(
+    out: &Path,
+    p: &crate::sim::pupil_reference::PupilStack,
+    r: &crate::sim::stack::StackReport,
+) -> Result<()> {
+    let g = &p.grid;
+    for (s, st) in r.states.iter().enumerate() {
+        let name = |what: &str| format!("{what}-{}-{:.3}D.png", r.eye, st.accommodation_d);
+        write_file(
+            &out.join(name("pupil")),
+            &retina::png_linear16(&p.images[s])?,
+        )?;
+        if let Some(d) = &st.layered_minus_pupil {
+            let v: Vec<u16> = d
+                .iter()
+                .map(|&e| ((0.5 + 2.0 * e as f64).clamp(0.0, 1.0) * 65535.0).round() as u16)
+                .collect();
+            write_file(
+                &out.join(name("layered-minus-pupil")),
+                &crate::render::headless::png_gray16(g.width as u32, g.height as u32, &v)?,
+            )?;
+        }
     }
     Ok(())
 }
@@ -684,12 +723,12 @@ pub fn layered_vs_pupil(
     let mut t = String::new();
     let _ = writeln!(
         t,
-        "pupil-sampled reference (the scores above are against it): raster {} x {}, {:.0} ms setup",
-        p.raster[0], p.raster[1], p.setup_ms
+        "pupil-sampled reference (the scores above are against it, leaving out a border as wide as each state's largest blur radius, where it sees the scene beyond the layers' edge): raster {} x {}, {} viewpoint(s) per multiview pass, {:.0} ms setup",
+        p.raster[0], p.raster[1], p.views_per_pass, p.setup_ms
     );
     let _ = writeln!(
         t,
-        "  accom_D |     K |  blur_px | step_err_bound |     ms | layered vs pupil: PSNR_dB  worst  worst_near_depth_edges (edge px %)"
+        "  accom_D |     K |  blur_px | step_err_bound |     ms | border px | layered vs pupil: PSNR_dB  worst  worst_near_depth_edges (edge px %)"
     );
     for s in &r.states {
         let (Some(ps), Some(e)) = (&s.pupil, &s.layered_vs_pupil) else {
@@ -697,12 +736,13 @@ pub fn layered_vs_pupil(
         };
         let _ = writeln!(
             t,
-            "  {:7.3} | {:5} | {:8.1} | {:14.4} | {:6.0} | {:>24.2}  {:.4}  {:.4} ({:.1} %)",
+            "  {:7.3} | {:5} | {:8.1} | {:14.4} | {:6.0} | {:9} | {:>24.2}  {:.4}  {:.4} ({:.1} %)",
             s.accommodation_d,
             ps.samples,
             ps.max_blur_px,
             ps.step_error_bound,
             ps.ms,
+            s.scored_margin_px,
             e.psnr_db,
             e.worst,
             e.worst_near_edges,

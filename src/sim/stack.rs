@@ -316,10 +316,17 @@ pub struct StateResult {
     /// Against the report's `reference` (layered, or the pupil-sampled one).
     pub psnr_db: f64,
     pub ssim: f64,
+    /// Pixels left out at each border of the grid in the scores (0 against
+    /// the layered reference).
+    pub scored_margin_px: usize,
     /// With the pupil-sampled reference: how far the layered one is from it.
     pub layered_vs_pupil: Option<ReferenceError>,
     /// With the pupil-sampled reference: its K, cost and error bound.
     pub pupil: Option<super::pupil_reference::PupilState>,
+    /// With the pupil-sampled reference: the layered reference's luminance
+    /// minus the pupil-sampled one's, per grid pixel.
+    #[serde(skip)]
+    pub layered_minus_pupil: Option<Vec<f32>>,
     pub contrast: Vec<CpdContrast>,
     pub display_ms: f64,
     pub reference_ms: f64,
@@ -468,6 +475,23 @@ pub struct ReferenceError {
     /// and the fraction of grid pixels that are near one.
     pub worst_near_edges: f64,
     pub edge_fraction: f64,
+}
+
+/// The border left out of scores against the pupil-sampled reference: the
+/// largest blur's radius plus a pixel, at most what leaves a 1-pixel image.
+pub fn interior_margin(max_blur_px: f64, w: usize, h: usize) -> usize {
+    let m = (0.5 * max_blur_px).ceil() as usize + 1;
+    m.min((w.min(h).saturating_sub(1)) / 2)
+}
+
+/// The `w` x `h` image `v` without `margin` pixels at each border.
+pub fn crop<T: Copy>(v: &[T], w: usize, h: usize, margin: usize) -> Vec<T> {
+    if margin == 0 {
+        return v.to_vec();
+    }
+    (margin..h - margin)
+        .flat_map(|y| v[y * w + margin..y * w + w - margin].iter().copied())
+        .collect()
 }
 
 /// A depth step: 4-neighbours more than this apart (D).
@@ -714,9 +738,14 @@ pub fn run_stack_against(
                 }
             })
             .collect();
-        let (against, layered_vs_pupil, pupil_state) = match pupil {
+        // Against the pupil-sampled reference, the scores leave out a border
+        // as wide as the state's largest blur radius: there the pupil image
+        // sees the scene beyond the grid's edge, which the layers (and so the
+        // display's image and the layered reference) do not have.
+        let (against, margin, layered_vs_pupil, pupil_state) = match pupil {
             Some(p) => {
                 let lp = luminance(&p.images[si]);
+                let margin = interior_margin(p.states[si].max_blur_px, g.width, g.height);
                 // Edges reach as far as the widest blur at this state.
                 let widest = sl
                     .diopters
@@ -724,17 +753,34 @@ pub fn run_stack_against(
                     .map(|&d| retina::blur_arcmin(pupil_m, d - a) / g.arcmin_per_px)
                     .fold(0.0, f64::max);
                 let radius = (0.5 * widest).ceil() as usize + 1;
-                let err = reference_error(&lr, &lp, &reference.depth_d, g.width, g.height, radius);
-                (lp, Some(err), Some(p.states[si].clone()))
+                let (w2, h2) = (g.width - 2 * margin, g.height - 2 * margin);
+                let err = reference_error(
+                    &crop(&lr, g.width, g.height, margin),
+                    &crop(&lp, g.width, g.height, margin),
+                    &crop(&reference.depth_d, g.width, g.height, margin),
+                    w2,
+                    h2,
+                    radius,
+                );
+                let d = lr.iter().zip(&lp).map(|(x, y)| (x - y) as f32).collect();
+                (lp, margin, Some(err), Some((p.states[si].clone(), d)))
             }
-            None => (lr, None, None),
+            None => (lr, 0, None, None),
         };
+        let (pupil_state, layered_minus_pupil) = pupil_state.unzip();
+        let (w2, h2) = (g.width - 2 * margin, g.height - 2 * margin);
+        let (ld, against) = (
+            crop(&ld, g.width, g.height, margin),
+            crop(&against, g.width, g.height, margin),
+        );
         states.push(StateResult {
             accommodation_d: a,
             psnr_db: psnr(&ld, &against),
-            ssim: ssim(&ld, &against, g.width, g.height),
+            ssim: ssim(&ld, &against, w2, h2),
+            scored_margin_px: margin,
             layered_vs_pupil,
             pupil: pupil_state,
+            layered_minus_pupil,
             contrast,
             display_ms,
             reference_ms,
