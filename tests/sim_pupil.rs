@@ -445,3 +445,152 @@ fn hard_cases_are_finite_and_bad_input_is_refused() {
     drop(device);
     common::assert_no_validation_errors(&counter);
 }
+
+fn dioptra(args: &[&str]) -> std::process::Output {
+    std::process::Command::new(env!("CARGO_BIN_EXE_dioptra"))
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+fn tiny_render(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("dioptra-sim-pupil-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    let cal = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny.toml");
+    let o = dioptra(&[
+        "render",
+        "--out",
+        dir.to_str().unwrap(),
+        "--calibration",
+        cal,
+        "--scene",
+        "builtin:occlusion",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    dir
+}
+
+/// `simulate stack --reference pupil` scores against the pupil-sampled
+/// image (K as asked, or by the blur), reports the layered reference's
+/// error against it, and refuses a bad sample count before any output.
+#[test]
+fn simulate_stack_against_the_pupil_reference() {
+    let dir = tiny_render("stack");
+    let from = dir.to_str().unwrap();
+    let out = dir.join("stack-out");
+    let run = |extra: &[&str]| {
+        let mut args = vec![
+            "simulate", "stack", "--from", from, "--states", "3", "--json",
+        ];
+        args.extend(extra);
+        let o = dioptra(&args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["runs"][0].clone()
+    };
+    let layered = run(&[]);
+    assert_eq!(layered["reference"], "layered");
+    let asked = run(&["--reference", "pupil", "--pupil-samples", "8"]);
+    let by_blur = run(&["--reference", "pupil", "--out", out.to_str().unwrap()]);
+    assert_eq!(asked["reference"], "pupil");
+    for (k, s) in asked["states"].as_array().unwrap().iter().enumerate() {
+        assert_eq!(s["pupil"]["samples"], 8);
+        assert_eq!(s["pupil"]["requested"], true);
+        let e = &s["layered_vs_pupil"];
+        let (p, worst, edge) = (
+            e["psnr_db"].as_f64().unwrap(),
+            e["worst"].as_f64().unwrap(),
+            e["worst_near_edges"].as_f64().unwrap(),
+        );
+        assert!(p.is_finite() && p > 10.0 && edge <= worst, "{e}");
+        // Scored against another image than the layered reference.
+        let l = layered["states"][k]["psnr_db"].as_f64().unwrap();
+        assert_ne!(l, s["psnr_db"].as_f64().unwrap());
+    }
+    for s in by_blur["states"].as_array().unwrap() {
+        let st = &s["pupil"];
+        assert_eq!(st["requested"], false);
+        let blur = st["max_blur_px"].as_f64().unwrap();
+        let k = st["samples"].as_u64().unwrap() as usize;
+        assert_eq!(k, dioptra::optics::pupil::samples_for_blur(blur));
+        let name = format!(
+            "pupil-left-{:.3}D.png",
+            s["accommodation_d"].as_f64().unwrap()
+        );
+        assert!(out.join(name).is_file());
+    }
+    // Bad input: one line naming the option, nothing written.
+    let bad_out = dir.join("bad-out");
+    for extra in [
+        &["--reference", "pupil", "--pupil-samples", "0"][..],
+        &["--pupil-samples", "8"][..],
+        &["--reference", "pupil", "--scene", "builtin:nonesuch"][..],
+    ] {
+        let mut args = vec![
+            "simulate",
+            "stack",
+            "--from",
+            from,
+            "--out",
+            bad_out.to_str().unwrap(),
+        ];
+        args.extend(extra);
+        let o = dioptra(&args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "{extra:?}");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        assert!(
+            err.contains(if extra.contains(&"--scene") {
+                "--scene"
+            } else {
+                "--pupil-samples"
+            }),
+            "{err}"
+        );
+        assert!(!bad_out.join("stack.json").exists());
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `decompose --reference pupil` fits the pupil-sampled targets and says so.
+#[test]
+fn decompose_fits_the_pupil_reference() {
+    let dir = tiny_render("decompose");
+    let out = dir.join("optimal");
+    let o = dioptra(&[
+        "decompose",
+        "--from",
+        dir.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--iterations",
+        "3",
+        "--quiet",
+        "--reference",
+        "pupil",
+        "--pupil-samples",
+        "4",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("against the pupil-sampled reference"),
+        "{stdout}"
+    );
+    let v: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("decompose.json")).unwrap()).unwrap();
+    assert!(
+        v["method"].as_str().unwrap().contains("pupil-sampled"),
+        "{v}"
+    );
+    // The fit improves on the tent against its own targets.
+    for e in v["eyes"].as_array().unwrap() {
+        let it = e["iterations"].as_array().unwrap();
+        let (first, last) = (&it[0]["psnr_db"], &it[it.len() - 1]["psnr_db"]);
+        assert!(
+            last.as_f64().unwrap() >= first.as_f64().unwrap(),
+            "{first} -> {last}"
+        );
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}

@@ -676,7 +676,8 @@ fn stack_cmd(a: &StackArgs) -> Result<()> {
         if pupil.is_some() {
             println!(
                 "wrote {}",
-                out.join("{pupil,layered-minus-pupil}-<eye>-<state>D.png").display()
+                out.join("{pupil,layered-minus-pupil}-<eye>-<state>D.png")
+                    .display()
             );
         }
     }
