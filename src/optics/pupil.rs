@@ -189,7 +189,7 @@ mod tests {
         let m0 = pupil_view_matrix(eye, DVec3::ZERO, 0.0, &w, 0.05);
         let m1 = pupil_view_matrix(eye, DVec3::new(0.001, 0.0, 0.0), 0.0, &w, 0.05);
         let p = DVec3::new(0.3, 0.1, -5.0);
-        let c0 = m0 * (p + DVec3::new(0.001, 0.0, 0.0)).extend(1.0);
+        let c0 = m0 * (p - DVec3::new(0.001, 0.0, 0.0)).extend(1.0);
         let c1 = m1 * p.extend(1.0);
         assert!((c0 / c0.w - c1 / c1.w).abs().max_element() < 1e-12);
         assert!(m1.is_finite());
