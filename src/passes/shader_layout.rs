@@ -386,6 +386,22 @@ fn depth_filter_blocks_match_their_rust_structs() {
     );
 }
 
+#[test]
+fn pupil_push_constants_match_their_rust_struct() {
+    use super::pupil_pass::Push;
+    check(
+        "pupil_accumulate.comp",
+        "Push",
+        size_of::<Push>(),
+        &[
+            field!(Push, size, ["size"]),
+            field!(Push, count, ["count"]),
+            field!(Push, first, ["first"]),
+            field!(Push, scale, ["scale"]),
+        ],
+    );
+}
+
 /// The check itself can fail: a Rust field moved by 4 bytes is caught.
 #[test]
 #[should_panic(expected = "Rust layer is at")]
