@@ -200,9 +200,9 @@ fn fronto_plane_is_the_disc_blur_of_its_pinhole_image() {
             blur_rms > 10.0 * bias_rms.max(rms[1]),
             "{blur_rms} vs {rms:?}"
         );
-        // K by the rule: 38 points for 6.9 px.
+        // K by the rule: 38 points for 6.9 px, so the floor of 64.
         let auto = render(&device, &scene, &[2.5], PUPIL_MM, None);
-        assert_eq!(auto.states[0].samples, 38);
+        assert_eq!(auto.states[0].samples, 64);
         let (worst, _) = diff(&auto.images[0], &want, margin);
         assert!(worst <= auto.states[0].step_error_bound * contrast);
     }

@@ -32,17 +32,21 @@ pub fn pupil_points(k: usize) -> Vec<[f64; 2]> {
         .collect()
 }
 
-/// Points for a largest blur of `blur_px` grid pixels (diameter): none
-/// below half a pixel (the simulator's own threshold for a copy), else one
-/// per pixel of the blur disc's area, so that neighbouring viewpoints'
-/// images of any point land within about a pixel of each other; at most
-/// [`MAX_SAMPLES`].
+/// The fewest points a blur of half a pixel or more is given: the step
+/// error bound is then at most 0.05 ([`step_error_bound`]).
+pub const MIN_SAMPLES: usize = 64;
+
+/// Points for a largest blur of `blur_px` grid pixels (diameter): one below
+/// half a pixel (the simulator's own threshold for a copy), else one per
+/// pixel of the blur disc's area, so that neighbouring viewpoints' images
+/// of any point land within about a pixel of each other, and at least
+/// [`MIN_SAMPLES`]; at most [`MAX_SAMPLES`].
 pub fn samples_for_blur(blur_px: f64) -> usize {
     if !(blur_px >= 0.5) {
         return 1;
     }
     let k = (std::f64::consts::FRAC_PI_4 * blur_px * blur_px).ceil();
-    (k as usize).clamp(1, MAX_SAMPLES)
+    (k as usize).clamp(MIN_SAMPLES, MAX_SAMPLES)
 }
 
 /// A bound on the pattern's error on a unit step edge, whatever the blur:
@@ -156,6 +160,8 @@ mod tests {
     fn samples_follow_the_blur() {
         assert_eq!(samples_for_blur(0.0), 1);
         assert_eq!(samples_for_blur(0.49), 1);
+        assert_eq!(samples_for_blur(0.5), MIN_SAMPLES);
+        assert!(step_error_bound(MIN_SAMPLES) <= 0.05);
         assert_eq!(samples_for_blur(f64::NAN), 1);
         assert_eq!(samples_for_blur(10.0), 79);
         assert_eq!(samples_for_blur(1e6), MAX_SAMPLES);
