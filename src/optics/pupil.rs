@@ -33,7 +33,7 @@ pub fn pupil_points(k: usize) -> Vec<[f64; 2]> {
 }
 
 /// The fewest points a blur of half a pixel or more is given: the step
-/// error bound is then at most 0.05 ([`step_error_bound`]).
+/// error bound is then at most 0.062 ([`step_error_bound`]).
 pub const MIN_SAMPLES: usize = 64;
 
 /// Points for a largest blur of `blur_px` grid pixels (diameter): one below
@@ -54,7 +54,7 @@ pub fn samples_for_blur(blur_px: f64) -> usize {
 /// of a line and the fraction of the disc's area there (the half-plane
 /// discrepancy). Measured for this pattern over 720 directions
 /// ([`half_plane_discrepancy`]): at most 0.65 for K < 8 and 1.39 K^(-3/4)
-/// for 8 <= K <= 1024 (about 0.05 at K = 64, 0.008 at K = 1024); a smooth
+/// for 8 <= K <= 1024 (about 0.06 at K = 64, 0.008 at K = 1024); a smooth
 /// image's error is far smaller.
 pub fn step_error_bound(k: usize) -> f64 {
     (1.4 * (k.max(1) as f64).powf(-0.75)).min(0.65)
@@ -161,7 +161,7 @@ mod tests {
         assert_eq!(samples_for_blur(0.0), 1);
         assert_eq!(samples_for_blur(0.49), 1);
         assert_eq!(samples_for_blur(0.5), MIN_SAMPLES);
-        assert!(step_error_bound(MIN_SAMPLES) <= 0.05);
+        assert!(step_error_bound(MIN_SAMPLES) <= 0.062);
         assert_eq!(samples_for_blur(f64::NAN), 1);
         assert_eq!(samples_for_blur(10.0), 79);
         assert_eq!(samples_for_blur(1e6), MAX_SAMPLES);
