@@ -594,3 +594,84 @@ fn decompose_fits_the_pupil_reference() {
     }
     let _ = std::fs::remove_dir_all(&dir);
 }
+
+/// The same camera model as the render: the pinhole pupil image of a plane
+/// lying on the far image plane is that plane's layer, rendered by the
+/// display path (no depth filter), resampled onto the eye's grid.
+#[test]
+fn pinhole_is_registered_with_the_rendered_layers() {
+    use dioptra::gpu::context::ContextOptions;
+    use dioptra::render::headless::render as render_layers;
+    use dioptra::render::renderer::{LayerFormat, RenderOptions};
+    let c = cal();
+    let eye = 0;
+    let far = c.planes.len() - 1;
+    let dist = 1.0 / c.planes[far].diopters() as f32;
+    let scene = textured_plane(eye_position(&c), dist);
+    // Wider than the field: 0.045 m at 0.5 m is not.
+    let mut scene = scene;
+    scene.objects[0].model = Mat4::from_translation(eye_position(&c) + Vec3::new(0.0, 0.0, -dist))
+        * Mat4::from_scale(Vec3::new(0.3, 0.3, 1.0));
+    let rendered = render_layers(
+        &c,
+        &scene,
+        RenderOptions {
+            filter: None,
+            layer_format: LayerFormat::F32,
+            ..RenderOptions::default()
+        },
+        1,
+        &ContextOptions::validating(),
+    )
+    .expect("render");
+    let l = eye * c.planes.len() + far;
+    let [w, h] = c.tile(eye, far).layer_size();
+    let mut layer = Rgb::new(w as usize, h as usize);
+    for y in 0..h {
+        for x in 0..w {
+            let t = rendered.layers.get(l, x, y);
+            layer.px[(y * w + x) as usize] = [t[0], t[1], t[2]];
+        }
+    }
+    let g = dioptra::sim::retina::eye_grid(&c, eye);
+    let from_layer = dioptra::sim::retina::resample(&c, eye, far, &layer, &g);
+    let (counter, device) = device();
+    {
+        let p = pupil_reference_stack(&device, &c, &scene, eye, &[2.0], PUPIL_MM, &g, Some(1))
+            .expect("pupil reference");
+        let img = &p.images[0];
+        // Where the far plane's layer covers the grid, away from its edge.
+        let (mut worst, mut sum, mut n) = (0.0f64, 0.0f64, 0usize);
+        let mut shifted = [0.0f64; 2];
+        for y in 8..g.height - 8 {
+            for x in 8..g.width - 8 {
+                let a = from_layer.get(x, y)[0] as f64;
+                if a == 0.0
+                    || from_layer.get(x + 3, y)[0] == 0.0
+                    || from_layer.get(x - 3, y)[0] == 0.0
+                {
+                    continue;
+                }
+                let d = img.get(x, y)[0] as f64 - a;
+                worst = worst.max(d.abs());
+                sum += d * d;
+                n += 1;
+                // The same against the layer one pixel over, either way.
+                for (k, dx) in [-1i64, 1].iter().enumerate() {
+                    let b = from_layer.get((x as i64 + dx) as usize, y)[0] as f64;
+                    shifted[k] += (img.get(x, y)[0] as f64 - b).powi(2);
+                }
+            }
+        }
+        let rms = (sum / n as f64).sqrt();
+        let sh = shifted.map(|s| (s / n as f64).sqrt());
+        eprintln!(
+            "pinhole vs layer: {n} px, worst {worst:.5}, rms {rms:.6}; one pixel over: {sh:?}"
+        );
+        assert!(n > g.width * g.height / 2, "{n}");
+        assert!(rms < 0.25 * sh[0].min(sh[1]), "{rms} vs {sh:?}");
+        assert!(rms < 5e-3, "{rms}");
+    }
+    drop(device);
+    common::assert_no_validation_errors(&counter);
+}
