@@ -675,3 +675,45 @@ fn pinhole_is_registered_with_the_rendered_layers() {
     drop(device);
     common::assert_no_validation_errors(&counter);
 }
+
+/// `simulate retina --reference pupil` writes the pupil-sampled image and
+/// scores the display's image against it.
+#[test]
+fn simulate_retina_writes_the_pupil_image() {
+    let dir = tiny_render("retina");
+    let out = dir.join("exact.png");
+    let o = dioptra(&[
+        "simulate",
+        "retina",
+        "--from",
+        dir.to_str().unwrap(),
+        "--eye",
+        "right",
+        "--accommodation-d",
+        "3.0",
+        "--reference",
+        "pupil",
+        "--out",
+        out.to_str().unwrap(),
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["reference"], "pupil");
+    let k = v["pupil"]["samples"].as_u64().unwrap() as usize;
+    let blur = v["pupil"]["max_blur_px"].as_f64().unwrap();
+    assert_eq!(k, dioptra::optics::pupil::samples_for_blur(blur));
+    assert!(v["display_psnr_db"].as_f64().unwrap().is_finite());
+    let img = dioptra::sim::retina::read_png_linear(&out).unwrap();
+    let g = dioptra::sim::retina::eye_grid(
+        &Calibration::load(std::path::Path::new(concat!(
+            env!("CARGO_MANIFEST_DIR"),
+            "/tests/data/tiny.toml"
+        )))
+        .unwrap(),
+        1,
+    );
+    assert_eq!((img.width, img.height), (g.width, g.height));
+    assert!(!img.is_zero());
+    let _ = std::fs::remove_dir_all(&dir);
+}

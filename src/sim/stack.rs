@@ -827,3 +827,36 @@ pub fn run_stack_against(
         },
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edge_band_reaches_the_radius_around_a_depth_step() {
+        // A step between columns 4 and 5: both sides are step pixels.
+        let (w, h) = (10, 5);
+        let step = |near: f32| -> Vec<f32> {
+            (0..w * h)
+                .map(|i| if i % w < 5 { near } else { 1.0 })
+                .collect()
+        };
+        let b = edge_band(&step(2.0), w, h, 2);
+        for y in 0..h {
+            for x in 0..w {
+                assert_eq!(b[y * w + x], (2..=7).contains(&x), "{x}, {y}");
+            }
+        }
+        // Under the threshold there is no step.
+        assert!(edge_band(&step(1.04), w, h, 2).iter().all(|&x| !x));
+    }
+
+    #[test]
+    fn crop_keeps_the_interior() {
+        let v: Vec<usize> = (0..20).collect();
+        assert_eq!(crop(&v, 5, 4, 1), vec![6, 7, 8, 11, 12, 13]);
+        assert_eq!(crop(&v, 5, 4, 0), v);
+        assert_eq!(interior_margin(30.0, 100, 100), 16);
+        assert_eq!(interior_margin(1e9, 5, 4), 1);
+    }
+}
