@@ -424,6 +424,22 @@ fn hard_cases_are_finite_and_bad_input_is_refused() {
         let scene = textured_plane(eye_position(&c), 0.5);
         let p = render(&device, &scene, &[0.0, 20.0, -1.0], PUPIL_MM, Some(16));
         assert!(p.images.iter().all(|i| !i.is_zero()));
+        // A background is cleared into every viewpoint's layer: with the
+        // only object out of sight, every pixel is the background.
+        let mut lit = Scene::new("background");
+        lit.background = Vec3::new(0.2, 0.3, 0.4);
+        square(
+            &mut lit,
+            eye_position(&c),
+            0.5,
+            0.01,
+            0.2,
+            Material::emissive(Vec3::ONE),
+        );
+        let bg = render(&device, &lit, &[3.0], PUPIL_MM, Some(16));
+        assert!(bg.images[0].px.iter().all(|p| (p[0] - 0.2).abs() < 1e-6
+            && (p[1] - 0.3).abs() < 1e-6
+            && (p[2] - 0.4).abs() < 1e-6));
         let empty = render(&device, &Scene::new("empty"), &[2.0], PUPIL_MM, None);
         assert_eq!(empty.states[0].samples, 1);
         assert!(empty.images[0].is_zero());

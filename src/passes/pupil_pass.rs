@@ -41,7 +41,6 @@ pub struct PupilPass {
     _depth: Arc<Image>,
     sum: Arc<Image>,
     recorder: Recorder,
-    extent: [u32; 2],
     device: Arc<Device>,
 }
 
@@ -166,23 +165,13 @@ impl PupilPass {
             _depth: depth,
             sum,
             recorder: Recorder::new(device),
-            extent: [w, h],
             device: device.clone(),
         })
     }
 
-    pub fn states(&self) -> usize {
-        self.states.len()
-    }
-
-    /// The raster's size (pixels).
-    pub fn extent(&self) -> [u32; 2] {
-        self.extent
-    }
-
     /// State `s`'s steps: each multiview pass of its viewpoints, then its
     /// layers added into the sum.
-    pub fn steps(&self, s: usize) -> Vec<Step<'_>> {
+    fn steps(&self, s: usize) -> Vec<Step<'_>> {
         let mut steps = Vec::new();
         for k in self.states[s].clone() {
             steps.extend(self.scene.pass_steps(0, k));

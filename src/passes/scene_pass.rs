@@ -413,11 +413,6 @@ impl ScenePass {
         steps
     }
 
-    /// Multiview passes (see [`Self::reusing_layers`]).
-    pub fn pass_count(&self) -> usize {
-        self.passes.len()
-    }
-
     /// Multiview pass `k` alone, with its background clear, into the first
     /// layers (built by [`Self::reusing_layers`]).
     pub fn pass_steps(&self, slot: usize, k: usize) -> Vec<Step<'_>> {
