@@ -313,8 +313,20 @@ pub struct CpdContrast {
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct StateResult {
     pub accommodation_d: f64,
+    /// Against the report's `reference` (layered, or the pupil-sampled one).
     pub psnr_db: f64,
     pub ssim: f64,
+    /// Pixels left out at each border of the grid in the scores (0 against
+    /// the layered reference).
+    pub scored_margin_px: usize,
+    /// With the pupil-sampled reference: how far the layered one is from it.
+    pub layered_vs_pupil: Option<ReferenceError>,
+    /// With the pupil-sampled reference: its K, cost and error bound.
+    pub pupil: Option<super::pupil_reference::PupilState>,
+    /// With the pupil-sampled reference: the layered reference's luminance
+    /// minus the pupil-sampled one's, per grid pixel.
+    #[serde(skip)]
+    pub layered_minus_pupil: Option<Vec<f32>>,
     pub contrast: Vec<CpdContrast>,
     pub display_ms: f64,
     pub reference_ms: f64,
@@ -325,6 +337,10 @@ pub struct StateResult {
 #[derive(Clone, Debug, serde::Serialize)]
 pub struct StackReport {
     pub eye: String,
+    /// What `psnr_db` and `ssim` are against: "layered" (the depth-sliced
+    /// reference from the render's layers) or "pupil" (the scene
+    /// pupil-sampled on the GPU, src/sim/pupil_reference.rs).
+    pub reference: &'static str,
     pub filter: String,
     /// For a `dioptra decompose` output: its solve, from decompose.json.
     pub decomposition: Option<DecompositionSummary>,
@@ -448,6 +464,127 @@ fn decomposition_summary(dir: &Path, eye: usize) -> Option<DecompositionSummary>
     })
 }
 
+/// The layered reference's error against the pupil-sampled one, on
+/// luminance (full scale 1).
+#[derive(Clone, Copy, Debug, serde::Serialize)]
+pub struct ReferenceError {
+    pub psnr_db: f64,
+    /// Largest |Y_layered - Y_pupil| anywhere.
+    pub worst: f64,
+    /// Largest |Y_layered - Y_pupil| near depth edges (see [`edge_band`]),
+    /// and the fraction of grid pixels that are near one.
+    pub worst_near_edges: f64,
+    pub edge_fraction: f64,
+}
+
+/// The border left out of scores against the pupil-sampled reference: the
+/// largest blur's radius plus a pixel, at most what leaves a 1-pixel image.
+pub fn interior_margin(max_blur_px: f64, w: usize, h: usize) -> usize {
+    let m = (0.5 * max_blur_px).ceil() as usize + 1;
+    m.min((w.min(h).saturating_sub(1)) / 2)
+}
+
+/// The `w` x `h` image `v` without `margin` pixels at each border.
+pub fn crop<T: Copy>(v: &[T], w: usize, h: usize, margin: usize) -> Vec<T> {
+    if margin == 0 {
+        return v.to_vec();
+    }
+    (margin..h - margin)
+        .flat_map(|y| v[y * w + margin..y * w + w - margin].iter().copied())
+        .collect()
+}
+
+/// A depth step: 4-neighbours more than this apart (D).
+pub const EDGE_STEP_D: f64 = 0.05;
+
+/// Pixels within `radius_px` (square neighbourhood) of a depth step of the
+/// grid's depth map (4-neighbours over [`EDGE_STEP_D`] apart).
+pub fn edge_band(depth_d: &[f32], w: usize, h: usize, radius_px: usize) -> Vec<bool> {
+    let mut step = vec![false; w * h];
+    for y in 0..h {
+        for x in 0..w {
+            let d = depth_d[y * w + x] as f64;
+            let far = |x2: usize, y2: usize| (depth_d[y2 * w + x2] as f64 - d).abs() > EDGE_STEP_D;
+            if (x + 1 < w && far(x + 1, y)) || (y + 1 < h && far(x, y + 1)) {
+                step[y * w + x] = true;
+                if x + 1 < w && far(x + 1, y) {
+                    step[y * w + x + 1] = true;
+                }
+                if y + 1 < h && far(x, y + 1) {
+                    step[(y + 1) * w + x] = true;
+                }
+            }
+        }
+    }
+    // Separable dilation: rows, then columns.
+    let r = radius_px as i64;
+    let mut rows = vec![false; w * h];
+    for y in 0..h {
+        let mut last: i64 = i64::MIN / 2;
+        let mut next = vec![i64::MAX / 2; w];
+        let mut n: i64 = i64::MAX / 2;
+        for x in (0..w).rev() {
+            if step[y * w + x] {
+                n = x as i64;
+            }
+            next[x] = n;
+        }
+        for x in 0..w {
+            if step[y * w + x] {
+                last = x as i64;
+            }
+            rows[y * w + x] = x as i64 - last <= r || next[x] - x as i64 <= r;
+        }
+    }
+    let mut out = vec![false; w * h];
+    for x in 0..w {
+        let mut last: i64 = i64::MIN / 2;
+        let mut next = vec![i64::MAX / 2; h];
+        let mut n: i64 = i64::MAX / 2;
+        for y in (0..h).rev() {
+            if rows[y * w + x] {
+                n = y as i64;
+            }
+            next[y] = n;
+        }
+        for y in 0..h {
+            if rows[y * w + x] {
+                last = y as i64;
+            }
+            out[y * w + x] = y as i64 - last <= r || next[y] - y as i64 <= r;
+        }
+    }
+    out
+}
+
+/// The layered reference `layered` against the pupil-sampled `pupil`
+/// (luminance), edges from `depth_d` within `radius_px`.
+pub fn reference_error(
+    layered: &[f64],
+    pupil: &[f64],
+    depth_d: &[f32],
+    w: usize,
+    h: usize,
+    radius_px: usize,
+) -> ReferenceError {
+    let band = edge_band(depth_d, w, h, radius_px);
+    let (mut worst, mut worst_edge, mut n_edge) = (0.0f64, 0.0f64, 0usize);
+    for i in 0..w * h {
+        let e = (layered[i] - pupil[i]).abs();
+        worst = worst.max(e);
+        if band[i] {
+            worst_edge = worst_edge.max(e);
+            n_edge += 1;
+        }
+    }
+    ReferenceError {
+        psnr_db: psnr(layered, pupil),
+        worst,
+        worst_near_edges: worst_edge,
+        edge_fraction: n_edge as f64 / (w * h).max(1) as f64,
+    }
+}
+
 /// Where a render folder's reference radiance and depth come from: the
 /// folder itself, or for a decomposed folder the render it was decomposed
 /// from, kept in its `reference/` (`crate::decompose::problem::write_dir`):
@@ -472,19 +609,22 @@ pub fn run_stack(
     eye: usize,
     o: &StackOptions,
 ) -> Result<StackReport> {
-    run_stack_against(dir, cal, eye, o, None)
+    run_stack_against(dir, cal, eye, o, None, None)
 }
 
 /// [`run_stack`] against the reference of another render of the same scene
-/// (`reference`: its folder and calibration), on that render's eye grid, so
+/// (`reference`: its folder and calibration; on that render's eye grid, so
 /// that renders of other resolutions or planes are scored against one
-/// reference on one grid.
+/// layered reference on one grid), and scored against `pupil` where given
+/// (its states must be this stack's [`accommodation_states`], on the grid),
+/// with the layered reference's error against it per state.
 pub fn run_stack_against(
     dir: &Path,
     cal: &Calibration,
     eye: usize,
     o: &StackOptions,
     reference: Option<(&Path, &Calibration)>,
+    pupil: Option<&super::pupil_reference::PupilStack>,
 ) -> Result<StackReport> {
     if !(o.pupil_mm.is_finite() && o.pupil_mm > 0.0) {
         bail!("pupil must be finite and > 0, got {} mm", o.pupil_mm);
@@ -551,6 +691,16 @@ pub fn run_stack_against(
     let (mut skipped, mut saved, mut copies) = (0, 0.0, 0);
     let states_d = accommodation_states(&planes_d, o.margin_d, o.states);
     let pupil_m = o.pupil_mm * 1e-3;
+    if let Some(p) = pupil {
+        let same = p.states.len() == states_d.len()
+            && p.states
+                .iter()
+                .zip(&states_d)
+                .all(|(s, a)| (s.accommodation_d - a).abs() < 1e-9);
+        if !same || p.grid != g || p.eye != eye || (p.pupil_mm - o.pupil_mm).abs() > 1e-12 {
+            bail!("the pupil-sampled reference was made for other states, grid, eye or pupil");
+        }
+    }
     // The frequency engine: luminance alone, since only Y is scored.
     let spectral = (o.engine == Engine::Frequency).then(|| {
         let mut ds = planes_d.clone();
@@ -570,7 +720,7 @@ pub fn run_stack_against(
     let transform_ms = spectral
         .as_ref()
         .map_or(0.0, |(e, r)| e.transform_ms + r.transform_ms);
-    for &a in &states_d {
+    for (si, &a) in states_d.iter().enumerate() {
         let (ld, lr, planes, display_ms, reference_ms) = match &spectral {
             Some((eye, r)) => {
                 let t0 = Instant::now();
@@ -616,10 +766,49 @@ pub fn run_stack_against(
                 }
             })
             .collect();
+        // Against the pupil-sampled reference, the scores leave out a border
+        // as wide as the state's largest blur radius: there the pupil image
+        // sees the scene beyond the grid's edge, which the layers (and so the
+        // display's image and the layered reference) do not have.
+        let (against, margin, layered_vs_pupil, pupil_state) = match pupil {
+            Some(p) => {
+                let lp = luminance(&p.images[si]);
+                let margin = interior_margin(p.states[si].max_blur_px, g.width, g.height);
+                // Edges reach as far as the widest blur at this state.
+                let widest = sl
+                    .diopters
+                    .iter()
+                    .map(|&d| retina::blur_arcmin(pupil_m, d - a) / g.arcmin_per_px)
+                    .fold(0.0, f64::max);
+                let radius = (0.5 * widest).ceil() as usize + 1;
+                let (w2, h2) = (g.width - 2 * margin, g.height - 2 * margin);
+                let err = reference_error(
+                    &crop(&lr, g.width, g.height, margin),
+                    &crop(&lp, g.width, g.height, margin),
+                    &crop(&reference.depth_d, g.width, g.height, margin),
+                    w2,
+                    h2,
+                    radius,
+                );
+                let d = lr.iter().zip(&lp).map(|(x, y)| (x - y) as f32).collect();
+                (lp, margin, Some(err), Some((p.states[si].clone(), d)))
+            }
+            None => (lr, 0, None, None),
+        };
+        let (pupil_state, layered_minus_pupil) = pupil_state.unzip();
+        let (w2, h2) = (g.width - 2 * margin, g.height - 2 * margin);
+        let (ld, against) = (
+            crop(&ld, g.width, g.height, margin),
+            crop(&against, g.width, g.height, margin),
+        );
         states.push(StateResult {
             accommodation_d: a,
-            psnr_db: psnr(&ld, &lr),
-            ssim: ssim(&ld, &lr, g.width, g.height),
+            psnr_db: psnr(&ld, &against),
+            ssim: ssim(&ld, &against, w2, h2),
+            scored_margin_px: margin,
+            layered_vs_pupil,
+            pupil: pupil_state,
+            layered_minus_pupil,
             contrast,
             display_ms,
             reference_ms,
@@ -628,6 +817,7 @@ pub fn run_stack_against(
     }
     Ok(StackReport {
         eye: EYE_NAMES[eye].to_string(),
+        reference: if pupil.is_some() { "pupil" } else { "layered" },
         filter: if optimal {
             "optimal"
         } else {
@@ -653,7 +843,48 @@ pub fn run_stack_against(
         saved_ms: saved,
         skip_timing: o.skip_timing.describe().to_string(),
         reference_slices_copied: copies,
-        contrast_method: if optimal { "computed: |OTF_sum| with each plane's share of the layers' luminance as its weight (the decomposition has no per-depth weights), at the median lit depth, vs the defocus OTF of a real target there; geometric optics" } else { "computed: |OTF_sum| of the render's filter for a sinusoid at the median lit depth (display) vs the defocus OTF of a real target there (reference); geometric optics" },
-        reference_method: "sum of layers at depth-PNG depth, split into depth slices each blurred by its own disc and composited far to near (over)",
+        contrast_method: if optimal {
+            "computed: |OTF_sum| with each plane's share of the layers' luminance as its weight (the decomposition has no per-depth weights), at the median lit depth, vs the defocus OTF of a real target there; geometric optics"
+        } else {
+            "computed: |OTF_sum| of the render's filter for a sinusoid at the median lit depth (display) vs the defocus OTF of a real target there (reference); geometric optics"
+        },
+        reference_method: if pupil.is_some() {
+            "the scene rendered on the GPU from K points over the pupil, each with the off-axis projection through the focus plane, averaged (accumulation-buffer depth of field); the layered reference is scored against it in layered_vs_pupil"
+        } else {
+            "sum of layers at depth-PNG depth, split into depth slices each blurred by its own disc and composited far to near (over)"
+        },
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edge_band_reaches_the_radius_around_a_depth_step() {
+        // A step between columns 4 and 5: both sides are step pixels.
+        let (w, h) = (10, 5);
+        let step = |near: f32| -> Vec<f32> {
+            (0..w * h)
+                .map(|i| if i % w < 5 { near } else { 1.0 })
+                .collect()
+        };
+        let b = edge_band(&step(2.0), w, h, 2);
+        for y in 0..h {
+            for x in 0..w {
+                assert_eq!(b[y * w + x], (2..=7).contains(&x), "{x}, {y}");
+            }
+        }
+        // Under the threshold there is no step.
+        assert!(edge_band(&step(1.04), w, h, 2).iter().all(|&x| !x));
+    }
+
+    #[test]
+    fn crop_keeps_the_interior() {
+        let v: Vec<usize> = (0..20).collect();
+        assert_eq!(crop(&v, 5, 4, 1), vec![6, 7, 8, 11, 12, 13]);
+        assert_eq!(crop(&v, 5, 4, 0), v);
+        assert_eq!(interior_margin(30.0, 100, 100), 16);
+        assert_eq!(interior_margin(1e9, 5, 4), 1);
+    }
 }

@@ -259,7 +259,14 @@ fn score(
     let errors = intensity::intensity_errors(cal, &rendered.layers, &rendered.display);
     let mut eyes = Vec::new();
     for (eye, name) in EYE_NAMES.iter().enumerate() {
-        let r = run_stack_against(dir, cal, eye, &so, Some((reference.dir, reference.cal)))?;
+        let r = run_stack_against(
+            dir,
+            cal,
+            eye,
+            &so,
+            Some((reference.dir, reference.cal)),
+            None,
+        )?;
         let psnr: Vec<f64> = r.states.iter().map(|s| s.psnr_db).collect();
         let ssim: Vec<f64> = r.states.iter().map(|s| s.ssim).collect();
         let n = psnr.len().max(1) as f64;
