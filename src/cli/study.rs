@@ -7,6 +7,12 @@ use anyhow::{Context, Result};
 use clap::Args;
 use std::path::PathBuf;
 
+#[derive(Clone, Copy, Debug, PartialEq, Eq, clap::ValueEnum)]
+pub enum ReferenceArg {
+    Layered,
+    Pupil,
+}
+
 #[derive(Args, Debug)]
 pub struct StudyArgs {
     /// Scenes, comma-separated (default: builtin:ramp, builtin:occlusion,
@@ -47,6 +53,15 @@ pub struct StudyArgs {
     pub frames: Option<usize>,
     #[arg(long, default_value_t = 3)]
     pub warmup: usize,
+    /// What accuracy is scored against: layered (the native tent render's
+    /// depth-sliced reference) or pupil (the scene pupil-sampled on the GPU,
+    /// exact at occlusions, 1-4 minutes per eye and plane set on lavapipe);
+    /// with pupil the decomposition fits it too.
+    #[arg(long, value_enum, default_value = "layered")]
+    pub reference: ReferenceArg,
+    /// Pupil points per state for --reference pupil (default: by the blur).
+    #[arg(long)]
+    pub pupil_samples: Option<usize>,
     #[arg(long)]
     pub device: Option<String>,
     #[arg(long)]
@@ -88,6 +103,9 @@ pub fn run(a: &StudyArgs) -> Result<()> {
         anyhow::bail!("--pupil-mm: must be in (0, 10] mm, got {}", a.pupil_mm);
     }
     let frames = a.frames.unwrap_or(10);
+    if a.pupil_samples == Some(0) {
+        anyhow::bail!("--pupil-samples: must be at least 1");
+    }
     if frames == 0 {
         anyhow::bail!("--frames: must be at least 1");
     }
@@ -125,6 +143,8 @@ pub fn run(a: &StudyArgs) -> Result<()> {
         frames,
         progress: true,
         device: a.device.clone(),
+        pupil_reference: a.reference == ReferenceArg::Pupil,
+        pupil_samples: a.pupil_samples,
     };
     let report = study::run(&scenes, &base, &o)?;
     let mut set = OutputSet::new(&a.out)?;

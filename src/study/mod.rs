@@ -24,8 +24,7 @@ pub mod report;
 use crate::bench::filter::timed_frames;
 use crate::calibration::{Calibration, EYE_NAMES};
 use crate::decompose::problem::{
-    eye_problem, fit_states, install_layers, write_dir, DecomposeOptions, DecomposeReport,
-    EyeReport,
+    fit_states, install_layers, write_dir, DecomposeOptions, DecomposeReport, EyeReport,
 };
 use crate::gpu::context::{ContextOptions, GpuContext};
 use crate::passes::PresentForm;
@@ -45,7 +44,8 @@ use std::time::Instant;
 pub const ATF_CPDS: [f64; 3] = [2.0, 4.0, 8.0];
 
 /// What the accuracy figures are measured against.
-pub const REFERENCE: &str = "layered depth-aware reference (src/sim/stack.rs: the layers' radiance at the depth PNGs' depths, blurred per depth slice and composited)";
+pub const REFERENCE: &str = "layered depth-aware reference (src/sim/stack.rs: the native tent render's layers at their depth PNGs' depths, blurred per depth slice and composited; attenuates rather than reconstructs light behind a near edge)";
+pub const PUPIL_REFERENCE: &str = "pupil-sampled exact reference (src/sim/pupil_reference.rs: the scene rendered from K points over the pupil through each state's focus plane, averaged on the GPU; scores leave out a border as wide as the largest blur radius)";
 
 /// One scene of the study.
 pub struct StudyScene {
@@ -89,6 +89,11 @@ pub struct StudyOptions {
     pub frames: usize,
     pub progress: bool,
     pub device: Option<String>,
+    /// Score (and fit the decomposition) against the pupil-sampled exact
+    /// reference instead of the layered one.
+    pub pupil_reference: bool,
+    /// Pupil points per state for it (default: by the blur rule).
+    pub pupil_samples: Option<usize>,
 }
 
 /// One eye's scores.
@@ -152,6 +157,8 @@ pub struct StudyReport {
     pub api_version: String,
     pub machine: String,
     pub reference: &'static str,
+    /// The pupil-sampled references' cost (ms, all scenes and eyes).
+    pub pupil_reference_ms: f64,
     pub pupil_mm: f64,
     pub states: usize,
     pub warmup: usize,
@@ -241,6 +248,8 @@ struct Scored {
 struct Reference<'a> {
     dir: &'a Path,
     cal: &'a Calibration,
+    /// Per eye, with `--reference pupil`: the scoring states' images.
+    pupil: &'a [crate::sim::pupil_reference::PupilStack],
 }
 
 fn score(
@@ -390,7 +399,44 @@ fn optimal_rows(
             "{}: decomposing, {} eye",
             scene.spec, EYE_NAMES[eye]
         ));
-        let p = eye_problem(dir, cal, eye, &d)?;
+        // Against the pupil reference the fit's targets are its images at
+        // the fit states (the scoring states include them when there are
+        // 2k + 1 of the fit's k + 1; otherwise rendered for them).
+        let targets = match reference.pupil.get(eye) {
+            None => None,
+            Some(ps) => {
+                let fit = fit_states(cal, &d);
+                let mut imgs = Vec::new();
+                let mut missing = Vec::new();
+                for &a in &fit {
+                    match ps.states.iter().position(|s| (s.accommodation_d - a).abs() < 1e-9) {
+                        Some(i) => imgs.push(Some(ps.images[i].clone())),
+                        None => {
+                            imgs.push(None);
+                            missing.push(a);
+                        }
+                    }
+                }
+                if !missing.is_empty() {
+                    let extra = crate::sim::pupil_reference::pupil_reference_stack(
+                        r.device(),
+                        reference.cal,
+                        &scene.scene,
+                        eye,
+                        &missing,
+                        o.pupil_mm,
+                        &ps.grid,
+                        o.pupil_samples,
+                    )?;
+                    let mut it = extra.images.into_iter();
+                    for img in imgs.iter_mut().filter(|i| i.is_none()) {
+                        *img = it.next();
+                    }
+                }
+                Some(imgs.into_iter().flatten().collect::<Vec<_>>())
+            }
+        };
+        let p = crate::decompose::problem::eye_problem_with(dir, cal, eye, &d, targets)?;
         let mut history = Vec::new();
         let mut kept = Vec::new();
         let (_, _) = crate::decompose::solve(
@@ -527,6 +573,7 @@ pub fn run(scenes: &[StudyScene], base: &Calibration, o: &StudyOptions) -> Resul
             ..*c
         });
     let mut rows = Vec::new();
+    let mut pupil_ms = 0.0;
     for (si, scene) in scenes.iter().enumerate() {
         // From the scene's first reference render.
         let mut scene_d: Option<Vec<f64>> = None;
@@ -554,6 +601,7 @@ pub fn run(scenes: &[StudyScene], base: &Calibration, o: &StudyOptions) -> Resul
                 }
             }
             let ref_cal = reference.calibration(base);
+            let mut pupil: Vec<crate::sim::pupil_reference::PupilStack> = Vec::new();
             let ref_dir = scratch.0.join(format!("{si}-reference-{planes}"));
             for cfg in &configs {
                 bar.set_message(format!("{}: {}", scene.spec, cfg.label()));
@@ -577,9 +625,38 @@ pub fn run(scenes: &[StudyScene], base: &Calibration, o: &StudyOptions) -> Resul
                     scene_d = Some(scene_depths(&dir, &cal).with_context(what)?);
                 }
                 let depths = scene_d.as_deref().unwrap_or_default();
+                if o.pupil_reference && cfg == &reference {
+                    bar.set_message(format!("{}: the pupil-sampled reference", scene.spec));
+                    pupil = (0..EYE_NAMES.len())
+                        .map(|eye| {
+                            let grid = crate::sim::retina::eye_grid(&ref_cal, eye);
+                            let planes_d: Vec<f64> =
+                                ref_cal.planes.iter().map(|p| p.diopters()).collect();
+                            let states = crate::sim::stack::accommodation_states(
+                                &planes_d,
+                                StackOptions::default().margin_d,
+                                o.states,
+                            );
+                            crate::sim::pupil_reference::pupil_reference_stack(
+                                &device,
+                                &ref_cal,
+                                &scene.scene,
+                                eye,
+                                &states,
+                                o.pupil_mm,
+                                &grid,
+                                o.pupil_samples,
+                            )
+                        })
+                        .collect::<Result<Vec<_>>>()
+                        .with_context(what)?;
+                    ctx.check_validation().with_context(what)?;
+                    pupil_ms += pupil.iter().map(|p| p.setup_ms + p.states.iter().map(|s| s.ms).sum::<f64>()).sum::<f64>();
+                }
                 let against = Reference {
                     dir: &ref_dir,
                     cal: &ref_cal,
+                    pupil: &pupil,
                 };
                 if o.grid.contains(cfg) {
                     let s = score(&dir, &cal, &rendered, scene, &against, o).with_context(what)?;
@@ -609,7 +686,12 @@ pub fn run(scenes: &[StudyScene], base: &Calibration, o: &StudyOptions) -> Resul
         device: info.name.clone(),
         api_version: crate::gpu::version_string(info.api_version),
         machine: machine(),
-        reference: REFERENCE,
+        reference: if o.pupil_reference {
+            PUPIL_REFERENCE
+        } else {
+            REFERENCE
+        },
+        pupil_reference_ms: pupil_ms,
         pupil_mm: o.pupil_mm,
         states: o.states,
         warmup: o.warmup,
