@@ -54,8 +54,8 @@ fn bad_experiment_options_are_one_line_each() {
     );
     refused(&["run", "--pattern", "flash:1"], &["flash:K", "from 2"]);
     refused(
-        &["run", "--pattern", "grid"],
-        &["--pattern", "unknown pattern 'grid'"],
+        &["run", "--pattern", "nosuch"],
+        &["--pattern", "unknown pattern 'nosuch'"],
     );
     // The built-in prototype is 3840x2400.
     refused(
