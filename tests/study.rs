@@ -146,12 +146,13 @@ fn quick_study_runs_end_to_end_and_its_orderings_hold() {
             find(&rs, "tent cal nearest8"),
         );
         assert!(f(n8, "intensity_rms") > f(d8, "intensity_rms"), "{scene}");
-        // Half-resolution layers: a quarter of the scene pass's pixels, the
-        // same present pass; against the native render's reference they
-        // lose detail.
+        // Half-resolution layers: a quarter of the scene pass's pixels (the
+        // present pass does the same work, and at this layout's size it
+        // dominates the frame, so the frame's total is within the noise of a
+        // loaded machine); against the native render's reference they lose
+        // detail.
         let half = find(&rs, "tent cal dither8 half");
         assert!(f(half, "scene_ms") < f(d8, "scene_ms"), "{scene}");
-        assert!(f(half, "gpu_ms") < f(d8, "gpu_ms"), "{scene}");
         assert!(f(half, "psnr_mean_db") < f(d8, "psnr_mean_db"), "{scene}");
     }
     // The grating's measured apparent distance under the tent agrees with the
