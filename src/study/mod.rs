@@ -409,7 +409,11 @@ fn optimal_rows(
                 let mut imgs = Vec::new();
                 let mut missing = Vec::new();
                 for &a in &fit {
-                    match ps.states.iter().position(|s| (s.accommodation_d - a).abs() < 1e-9) {
+                    match ps
+                        .states
+                        .iter()
+                        .position(|s| (s.accommodation_d - a).abs() < 1e-9)
+                    {
                         Some(i) => imgs.push(Some(ps.images[i].clone())),
                         None => {
                             imgs.push(None);
@@ -651,7 +655,10 @@ pub fn run(scenes: &[StudyScene], base: &Calibration, o: &StudyOptions) -> Resul
                         .collect::<Result<Vec<_>>>()
                         .with_context(what)?;
                     ctx.check_validation().with_context(what)?;
-                    pupil_ms += pupil.iter().map(|p| p.setup_ms + p.states.iter().map(|s| s.ms).sum::<f64>()).sum::<f64>();
+                    pupil_ms += pupil
+                        .iter()
+                        .map(|p| p.setup_ms + p.states.iter().map(|s| s.ms).sum::<f64>())
+                        .sum::<f64>();
                 }
                 let against = Reference {
                     dir: &ref_dir,
