@@ -306,44 +306,44 @@ pub fn parse_planes(list: &str) -> Result<Vec<PlaneSet>, AxisError> {
     Ok(out)
 }
 
-/// `dither8,nearest8,dither10`
-pub fn parse_outputs(list: &str) -> Result<Vec<Output>, AxisError> {
+/// A list of the named values of `all` (no repeats, in the list's order).
+fn parse_named<T: Copy + PartialEq>(
+    axis: &'static str,
+    list: &str,
+    all: &[T],
+    name: fn(T) -> &'static str,
+    what: &str,
+) -> Result<Vec<T>, AxisError> {
     let mut out = Vec::new();
-    for s in items("outputs", list)? {
-        let o = Output::ALL
-            .into_iter()
-            .find(|o| o.name() == s)
-            .ok_or_else(|| {
-                axis_err(
-                    "outputs",
-                    format!("unknown output '{s}' (expected dither8, nearest8 or dither10)"),
-                )
-            })?;
-        if !out.contains(&o) {
-            out.push(o);
+    for s in items(axis, list)? {
+        let v = all.iter().copied().find(|v| name(*v) == s).ok_or_else(|| {
+            let names: Vec<&str> = all.iter().map(|v| name(*v)).collect();
+            axis_err(
+                axis,
+                format!("unknown {what} '{s}' (expected {})", names.join(", ")),
+            )
+        })?;
+        if !out.contains(&v) {
+            out.push(v);
         }
     }
     Ok(out)
 }
 
+/// `dither8,nearest8,dither10`
+pub fn parse_outputs(list: &str) -> Result<Vec<Output>, AxisError> {
+    parse_named("outputs", list, &Output::ALL, Output::name, "output")
+}
+
 /// `native,half`
 pub fn parse_resolutions(list: &str) -> Result<Vec<Resolution>, AxisError> {
-    let mut out = Vec::new();
-    for s in items("resolutions", list)? {
-        let r = Resolution::ALL
-            .into_iter()
-            .find(|r| r.name() == s)
-            .ok_or_else(|| {
-                axis_err(
-                    "resolutions",
-                    format!("unknown resolution '{s}' (expected native or half)"),
-                )
-            })?;
-        if !out.contains(&r) {
-            out.push(r);
-        }
-    }
-    Ok(out)
+    parse_named(
+        "resolutions",
+        list,
+        &Resolution::ALL,
+        Resolution::name,
+        "resolution",
+    )
 }
 
 /// The axes' values.
