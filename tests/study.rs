@@ -257,6 +257,85 @@ fn study_accuracy_agrees_with_simulate_stack_by_hand() {
     }
 }
 
+/// `--reference pupil`: the study's scores are those `simulate stack
+/// --reference pupil` gives the same render by hand (same scene, states, K
+/// rule), and not the layered reference's.
+#[test]
+fn study_against_the_pupil_reference_agrees_with_simulate_stack() {
+    let (render, stack, study) = (tmp("p-render"), tmp("p-stack"), tmp("p-one"));
+    let laptop = concat!(env!("CARGO_MANIFEST_DIR"), "/calibration/laptop.toml");
+    ok(&dioptra(
+        &[
+            "render",
+            "--calibration",
+            laptop,
+            "--scene",
+            "builtin:occlusion",
+            "--out",
+            render.to_str().unwrap(),
+        ],
+        &[],
+    ));
+    ok(&dioptra(
+        &[
+            "simulate",
+            "stack",
+            "--from",
+            render.to_str().unwrap(),
+            "--reference",
+            "pupil",
+            "--states",
+            "3",
+            "--out",
+            stack.to_str().unwrap(),
+        ],
+        &[],
+    ));
+    ok(&dioptra(
+        &[
+            "study",
+            "--quick",
+            "--scenes",
+            "builtin:occlusion",
+            "--filters",
+            "tent",
+            "--planes",
+            "cal",
+            "--outputs",
+            "dither8",
+            "--resolutions",
+            "native",
+            "--states",
+            "3",
+            "--reference",
+            "pupil",
+            "--out",
+            study.to_str().unwrap(),
+        ],
+        &[],
+    ));
+    let by_hand = json(&stack.join("stack.json"));
+    let s = json(&study.join("study.json"));
+    assert!(
+        s["reference"].as_str().unwrap().starts_with("pupil"),
+        "{}",
+        s["reference"]
+    );
+    let left = &s["rows"][0]["eyes"][0];
+    let run = &by_hand["runs"][0];
+    assert_eq!(run["reference"], "pupil");
+    for (i, st) in run["states"].as_array().unwrap().iter().enumerate() {
+        let (a, b) = (f(st, "psnr_db"), left["psnr_db"][i].as_f64().unwrap());
+        assert!(
+            (a - b).abs() < 1e-6,
+            "state {i}: simulate stack {a} dB, study {b} dB"
+        );
+    }
+    for d in [render, stack, study] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
 /// One line on stderr, non-zero exit, nothing written.
 fn refused(args: &[&str], out: &Path, key: &str) {
     let o = dioptra(args, &[]);

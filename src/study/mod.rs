@@ -274,7 +274,7 @@ fn score(
             eye,
             &so,
             Some((reference.dir, reference.cal)),
-            None,
+            reference.pupil.get(eye),
         )?;
         let psnr: Vec<f64> = r.states.iter().map(|s| s.psnr_db).collect();
         let ssim: Vec<f64> = r.states.iter().map(|s| s.ssim).collect();
