@@ -24,7 +24,9 @@ layout(set = 1, binding = 0) uniform sampler2D diffuse_map;
 
 void main() {
     ObjectData o = objects[pc.object];
-    vec3 c = o.colour_checker.rgb * v_colour;
+    // Gain 1 and mean 0 (as loaded) leave the vertex radiance as it is, exactly.
+    vec3 v = o.contrast_mean + o.contrast_gain * (v_colour - o.contrast_mean);
+    vec3 c = o.colour_checker.rgb * v;
 #ifdef CHECKER
     // Built only when some object of the scene is textured.
     float squares = o.colour_checker.w;

@@ -23,8 +23,8 @@ struct ObjectData {
     vec4 specular_shininess;  // Blinn-Phong Ks, exponent
     uint unlit;
     uint texture;          // index of its diffuse map, or NO_TEXTURE
-    uint pad1;
-    uint pad2;
+    float contrast_gain;   // vertex radiance v -> mean + gain (v - mean): a
+    float contrast_mean;   // `set` contrast (src/scene/adjust.rs); 1 and 0 as loaded
 };
 
 #define NO_TEXTURE 0xffffffffu

@@ -820,8 +820,12 @@ fn control_session(w: &Weston, args: &[&str], script: &str) -> (Output, Vec<serd
     (o, events)
 }
 
+/// The grating's distance (D) and contrast, set before each of its shows in turn.
+const SETS: [(f64, f64); 2] = [(2.0, 0.5), (3.0, 1.0)];
+
 /// A scripted session of 20 trials (two stimuli built off the frame loop,
-/// each shown for 6 refreshes, a blank between; a wait for a key in trial
+/// each shown for 6 refreshes, a blank between, the grating moved and faded
+/// in place by a `set` before each of its shows; a wait for a key in trial
 /// t10, whose key is replayed): every onset and offset is reported with the
 /// compositor's refresh counts, and the length each offset reports is the
 /// difference of those counts; every stimulus whose onset and offset frames
@@ -829,8 +833,9 @@ fn control_session(w: &Weston, args: &[&str], script: &str) -> (Output, Vec<serd
 /// frame late on either shortens or lengthens its stimulus, which the events
 /// say) was shown for exactly 6; the onset log has a row per frame naming
 /// what it showed, with the events' onset times; the replayed key arrives in
-/// trial t10, at a frame between that trial's start and end; a bad command
-/// is an error event and the run goes on.
+/// trial t10, at a frame between that trial's start and end; each set is
+/// drawn from its show's onset frame on; a bad command or set is an error
+/// event naming its key, and the run goes on.
 #[test]
 fn twenty_trials_under_weston() {
     let w = Weston::start_sized("trials", [320, 200]);
@@ -843,11 +848,20 @@ fn twenty_trials_under_weston() {
         "{\"cmd\":\"load\",\"stimulus\":\"g\",\"scene\":\"builtin:grating?cpd=4&diopters=2.2\"}\n\
          {\"cmd\":\"load\",\"stimulus\":\"f\",\"scene\":\"builtin:fronto\"}\n\
          {\"cmd\":\"blank\",\"refreshes\":40}\n\
-         {\"cmd\":\"dance\"}\n",
+         {\"cmd\":\"dance\"}\n\
+         {\"cmd\":\"set\",\"stimulus\":\"g\",\"diopters\":0}\n\
+         {\"cmd\":\"set\",\"stimulus\":\"f\",\"contrast\":0.5}\n",
     );
     for t in 0..20 {
         let stim = if t % 2 == 0 { "g" } else { "f" };
         script += &format!("{{\"cmd\":\"trial_start\",\"trial\":\"t{t:02}\"}}\n");
+        if t % 2 == 0 {
+            // The grating moved and faded in place, trial by trial.
+            let (d, c) = SETS[(t / 2) % 2];
+            script += &format!(
+                "{{\"cmd\":\"set\",\"stimulus\":\"g\",\"diopters\":{d},\"contrast\":{c}}}\n"
+            );
+        }
         script += &format!("{{\"cmd\":\"show\",\"stimulus\":\"{stim}\",\"refreshes\":6}}\n");
         script += "{\"cmd\":\"blank\",\"refreshes\":4}\n";
         if t == 10 {
@@ -876,8 +890,15 @@ fn twenty_trials_under_weston() {
         ev.iter().filter(|e| e["event"] == kind).collect()
     };
     assert_eq!(of("loaded").len(), 2);
-    assert_eq!(of("error").len(), 1, "{ev:?}");
-    assert!(of("error")[0]["line"].as_str().unwrap().contains("dance"));
+    // Not a command (no key); diopters 0 (refused as read); a set with no
+    // object named on fronto's six (refused when reached).
+    let errors: Vec<_> = of("error").iter().map(|e| e["key"].clone()).collect();
+    assert_eq!(errors.len(), 3, "{ev:?}");
+    for key in [serde_json::Value::Null, "diopters".into(), "object".into()] {
+        assert!(errors.contains(&key), "{ev:?}");
+    }
+    let sets = of("set");
+    assert_eq!(sets.len(), 10, "{ev:?}");
     let (on, off) = (of("onset"), of("offset"));
     assert_eq!(on.len(), 20);
     assert_eq!(off.len(), 20);
@@ -888,6 +909,17 @@ fn twenty_trials_under_weston() {
         assert_eq!(b["trial"], trial.as_str());
         assert_eq!(a["stimulus"], if t % 2 == 0 { "g" } else { "f" });
         assert_eq!(b["onset_frame"], a["frame"]);
+        if t % 2 == 0 {
+            // Reached just before the show: drawn from its onset frame on.
+            let set = sets[t / 2];
+            assert_eq!(set["trial"], trial.as_str());
+            assert_eq!(set["frame"], a["frame"], "{set} {a}");
+            let (d, c) = SETS[(t / 2) % 2];
+            assert_eq!(
+                (set["diopters"].as_f64(), set["contrast"].as_f64()),
+                (Some(d), Some(c))
+            );
+        }
         let (ra, rb) = (
             a["refresh"].as_u64().unwrap(),
             b["refresh"].as_u64().unwrap(),
@@ -947,9 +979,10 @@ fn twenty_trials_under_weston() {
 }
 
 /// The Python client and the example experiment (a two-interval depth
-/// judgement at three distances, standard library only): six trials run
-/// and write one CSV row each, with both intervals' lengths as the
-/// display counted them.
+/// judgement at three distances, standard library only, one grating moved
+/// by `set`): six trials run and write one CSV row each, with both
+/// intervals' lengths as the display counted them and the distance each
+/// was set to, by the display's `set` events.
 #[test]
 fn the_python_example_writes_a_row_per_trial() {
     let w = Weston::start_sized("python", [320, 200]);
@@ -992,6 +1025,14 @@ fn the_python_example_writes_a_row_per_trial() {
         let n: Vec<u64> = r[8].split(' ').map(|x| x.parse().unwrap()).collect();
         assert_eq!(n.len(), 2, "{r:?}");
         assert!(n.iter().all(|&k| (4..=8).contains(&k)), "{r:?}");
+        // The one grating was set to each interval's distance, in order.
+        let shown: Vec<f64> = r[9].split(' ').map(|x| x.parse().unwrap()).collect();
+        let want = if r[3] == "1" {
+            [test, reference]
+        } else {
+            [reference, test]
+        };
+        assert_eq!(shown, want, "{r:?}");
         refs.push(reference);
     }
     for d in [2.0, 2.5, 3.0] {

@@ -8,9 +8,11 @@ refreshes; events arrive as the compositor reports each frame shown, with
 CLOCK_MONOTONIC nanosecond times (Python's `time.monotonic_ns()`).
 
     with Dioptra(["--calibration", "my-display.toml"]) as d:
-        d.load("near", "builtin:grating?cpd=4&diopters=2.8")
+        d.load("g", "builtin:grating?cpd=4&diopters=2.8")
         d.trial_start("t1")
-        d.show("near", 30)
+        d.show("g", 30)
+        d.set("g", diopters=2.2, contrast=0.5)   # in place, no reload
+        d.show("g", 30)
         d.wait_key(2000)
         d.trial_end()
         events = d.until_trial_end("t1")   # onset, offset, key or timeout, ...
@@ -94,6 +96,18 @@ class Dioptra:
         """Build a stimulus off the frame loop; returns its `loaded` event."""
         self.send("load", stimulus=stimulus, scene=scene)
         return self.wait_for("loaded", stimulus=stimulus)[-1]
+
+    def set(self, stimulus, object=None, diopters=None, contrast=None):
+        """Change a loaded stimulus's object in place, from the frame the
+        queue reaches this at: its distance in diopters (scaled about the
+        head centre, so its angular size stays) and its Michelson contrast.
+        A `set` event names the frame and refresh it was first shown in; a
+        bad one is an error event naming its key."""
+        fields = {"stimulus": stimulus}
+        for k, v in (("object", object), ("diopters", diopters), ("contrast", contrast)):
+            if v is not None:
+                fields[k] = int(v) if k == "object" else float(v)
+        self.send("set", **fields)
 
     def trial_start(self, trial):
         self.send("trial_start", trial=trial)

@@ -7,6 +7,7 @@ use super::keys::{Key, KeyReplay};
 use super::trials::{error_event, parse_command, Command, Schedule, Shown};
 use crate::passes::ScenePass;
 use crate::render::renderer::{Renderer, SceneBuilder};
+use crate::scene::adjust::{self, ObjectInfo};
 use anyhow::{bail, Context, Result};
 use serde_json::{json, Value};
 use std::io::{BufRead, BufReader, Write};
@@ -50,7 +51,8 @@ impl Endpoint {
 }
 
 enum Built {
-    Ready(String, ScenePass, f64),
+    /// Name, pass, what a `set` may change of its objects, build ms.
+    Ready(String, ScenePass, Vec<ObjectInfo>, f64),
     Failed(String, String),
 }
 
@@ -132,9 +134,9 @@ impl Control {
         }
         while let Ok(b) = self.built.try_recv() {
             match b {
-                Built::Ready(name, pass, ms) => {
+                Built::Ready(name, pass, objects, ms) => {
                     let scene = renderer.add_scene(pass);
-                    schedule.ready(&name, scene);
+                    schedule.ready(&name, scene, objects);
                     self.emit(&json!({"event": "loaded", "stimulus": name, "build_ms": ms}))?;
                 }
                 Built::Failed(name, e) => {
@@ -156,9 +158,10 @@ impl Control {
         let tx = self.built_tx.clone();
         std::thread::spawn(move || {
             let start = std::time::Instant::now();
-            let r = crate::scene::load_scene(&scene).and_then(|s| builder.build(&s));
+            let r = crate::scene::load_scene(&scene)
+                .and_then(|s| Ok((builder.build(&s)?, adjust::objects(&s))));
             let _ = tx.send(match r {
-                Ok(p) => Built::Ready(name, p, start.elapsed().as_secs_f64() * 1e3),
+                Ok((p, o)) => Built::Ready(name, p, o, start.elapsed().as_secs_f64() * 1e3),
                 Err(e) => {
                     Built::Failed(name, crate::calibration::error::one_line(&format!("{e:#}")))
                 }

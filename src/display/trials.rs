@@ -4,10 +4,12 @@
 //! shows is decided here, from the refresh it is planned for, so a stimulus
 //! shown for N refreshes is followed by the blank at its onset's refresh +
 //! N. Scenes are loaded and their GPU passes built off the frame loop (the
-//! run loop's worker threads): a `show` switches to a scene already built.
-//! No Vulkan here.
+//! run loop's worker threads): a `show` switches to a scene already built,
+//! and a `set` changes one of its objects in place (`scene/adjust.rs`),
+//! from the frame it is reached at. No Vulkan here.
 
 use super::keys::Key;
+use crate::scene::adjust::{self, Change, ObjectInfo};
 use serde::Deserialize;
 use serde_json::{json, Value};
 use std::collections::{HashMap, HashSet, VecDeque};
@@ -21,6 +23,18 @@ pub enum Command {
     Load {
         stimulus: String,
         scene: String,
+    },
+    /// Change a loaded stimulus's object in place: its distance (scaled
+    /// about the head centre) and its Michelson contrast. `object` may be
+    /// left out when the stimulus has one.
+    Set {
+        stimulus: String,
+        #[serde(default)]
+        object: Option<usize>,
+        #[serde(default)]
+        diopters: Option<f64>,
+        #[serde(default)]
+        contrast: Option<f64>,
     },
     /// Mark a trial's start: events until its end name it.
     TrialStart {
@@ -44,23 +58,51 @@ pub enum Command {
     Quit {},
 }
 
+/// Why a line is no command: the field at fault where there is one (None:
+/// not JSON, or no such command), and a one-line reason.
+#[derive(Clone, Debug, PartialEq)]
+pub struct CommandError {
+    pub key: Option<&'static str>,
+    pub message: String,
+}
+
+impl CommandError {
+    fn at(key: &'static str, message: impl Into<String>) -> Self {
+        CommandError {
+            key: Some(key),
+            message: format!("{key}: {}", message.into()),
+        }
+    }
+}
+
 /// A command from its line, or a one-line reason it is not one.
-pub fn parse_command(line: &str) -> Result<Command, String> {
-    let c: Command = serde_json::from_str(line).map_err(|e| e.to_string())?;
+pub fn parse_command(line: &str) -> Result<Command, CommandError> {
+    let c: Command = serde_json::from_str(line).map_err(|e| CommandError {
+        key: None,
+        message: e.to_string(),
+    })?;
     match &c {
         Command::Show { refreshes: 0, .. } | Command::Blank { refreshes: 0 } => {
-            Err("refreshes: must be at least 1".into())
+            Err(CommandError::at("refreshes", "must be at least 1"))
         }
-        Command::WaitKey { timeout_ms } if !(timeout_ms.is_finite() && *timeout_ms >= 0.0) => Err(
-            format!("timeout_ms: must be a number ≥ 0, got {timeout_ms}"),
-        ),
+        Command::WaitKey { timeout_ms } if !(timeout_ms.is_finite() && *timeout_ms >= 0.0) => {
+            Err(CommandError::at(
+                "timeout_ms",
+                format!("must be a number ≥ 0, got {timeout_ms}"),
+            ))
+        }
+        Command::Set {
+            diopters, contrast, ..
+        } => adjust::check_values(*diopters, *contrast)
+            .map(|_| c.clone())
+            .map_err(|e| CommandError::at(e.key, e.message)),
         _ => Ok(c),
     }
 }
 
 /// The event for a line that is no command: the run goes on.
-pub fn error_event(line: &str, message: &str) -> Value {
-    json!({"event": "error", "line": line, "message": message})
+pub fn error_event(line: &str, e: &CommandError) -> Value {
+    json!({"event": "error", "line": line, "key": e.key, "message": e.message})
 }
 
 /// What one frame shows.
@@ -72,6 +114,8 @@ pub struct FrameContent {
     /// The stimulus's name, or `blank`.
     pub stimulus: String,
     pub trial: Option<String>,
+    /// Objects to change before this frame is drawn: (scene, object, change).
+    pub changes: Vec<(usize, usize, Change)>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -93,10 +137,22 @@ enum Activity {
 
 #[derive(Clone, Debug, PartialEq)]
 enum Mark {
-    Onset { stimulus: String, refreshes: u32 },
-    Offset { stimulus: String, onset_frame: u64 },
+    Onset {
+        stimulus: String,
+        refreshes: u32,
+    },
+    Offset {
+        stimulus: String,
+        onset_frame: u64,
+    },
     TrialStart,
     TrialEnd(String),
+    Set {
+        stimulus: String,
+        object: usize,
+        diopters: Option<f64>,
+        contrast: Option<f64>,
+    },
 }
 
 /// A frame's display as the run loop learns it (times on CLOCK_MONOTONIC).
@@ -115,6 +171,10 @@ pub struct Schedule {
     queue: VecDeque<Command>,
     /// Stimulus name → scene index, once built.
     ready: HashMap<String, usize>,
+    /// Scene index → what a `set` may change of its objects.
+    objects: HashMap<usize, Vec<ObjectInfo>>,
+    /// Changes reached since the last frame was planned.
+    changes: Vec<(usize, usize, Change)>,
     loading: HashSet<String>,
     activity: Option<Activity>,
     trial: Option<String>,
@@ -138,10 +198,12 @@ impl Schedule {
         self.loading.insert(stimulus.to_string());
     }
 
-    /// A stimulus built: `scene` is its renderer index.
-    pub fn ready(&mut self, stimulus: &str, scene: usize) {
+    /// A stimulus built: `scene` is its renderer index, `objects` what a
+    /// `set` may change of each of its objects.
+    pub fn ready(&mut self, stimulus: &str, scene: usize, objects: Vec<ObjectInfo>) {
         self.loading.remove(stimulus);
         self.ready.insert(stimulus.to_string(), scene);
+        self.objects.insert(scene, objects);
     }
 
     /// A load that failed: shows of it are errors.
@@ -180,6 +242,7 @@ impl Schedule {
             scene: s.upcoming_scene(),
             stimulus: "blank".into(),
             trial: s.trial.clone(),
+            changes: Vec::new(),
         };
         let out = loop {
             match self.activity.clone().unwrap_or(Activity::Idle) {
@@ -195,6 +258,7 @@ impl Schedule {
                             scene,
                             stimulus,
                             trial: self.trial.clone(),
+                            changes: Vec::new(),
                         };
                     }
                     self.mark(
@@ -255,6 +319,39 @@ impl Schedule {
                                 }));
                             }
                         }
+                        Command::Set {
+                            stimulus,
+                            object,
+                            diopters,
+                            contrast,
+                        } => {
+                            if self.loading.contains(&stimulus) {
+                                // Not built yet: blank until it is.
+                                break blank(self);
+                            }
+                            self.queue.pop_front();
+                            match self.set(&stimulus, object, diopters, contrast) {
+                                Ok((scene, object, change)) => {
+                                    self.changes.push((scene, object, change));
+                                    self.mark(
+                                        frame,
+                                        Mark::Set {
+                                            stimulus,
+                                            object,
+                                            diopters,
+                                            contrast,
+                                        },
+                                    );
+                                }
+                                Err(e) => self.events.push(json!({
+                                    "event": "error",
+                                    "command": "set",
+                                    "stimulus": stimulus,
+                                    "key": e.key,
+                                    "message": e.message,
+                                })),
+                            }
+                        }
                         Command::Blank { refreshes } => {
                             self.queue.pop_front();
                             self.activity = Some(Activity::Blanking {
@@ -292,11 +389,54 @@ impl Schedule {
                 }
             }
         };
+        let mut out = out;
+        out.changes = std::mem::take(&mut self.changes);
         if !out.blank {
             self.last_scene = out.scene;
         }
         self.content.insert(frame, out.clone());
         out
+    }
+
+    /// A `set` of a built stimulus: its scene, the object and the change.
+    fn set(
+        &self,
+        stimulus: &str,
+        object: Option<usize>,
+        diopters: Option<f64>,
+        contrast: Option<f64>,
+    ) -> Result<(usize, usize, Change), adjust::SetError> {
+        let err = |key, message: String| adjust::SetError { key, message };
+        let Some(&scene) = self.ready.get(stimulus) else {
+            return Err(err(
+                "stimulus",
+                format!("set: no stimulus '{stimulus}' loaded"),
+            ));
+        };
+        let infos = &self.objects[&scene];
+        let object = match object {
+            Some(o) if o < infos.len() => o,
+            Some(o) => {
+                return Err(err(
+                    "object",
+                    format!("'{stimulus}' has {} objects, no object {o}", infos.len()),
+                ))
+            }
+            None if infos.len() == 1 => 0,
+            None => {
+                return Err(err(
+                    "object",
+                    format!("'{stimulus}' has {} objects: name one", infos.len()),
+                ))
+            }
+        };
+        let change = adjust::change(&infos[object], diopters, contrast).map_err(|e| {
+            err(
+                e.key,
+                format!("{}: object {object} of '{stimulus}': {}", e.key, e.message),
+            )
+        })?;
+        Ok((scene, object, change))
     }
 
     /// The scene of the next `show` if it is built, else the last shown.
@@ -379,6 +519,18 @@ impl Schedule {
                         .into();
                 }
                 Mark::TrialStart => v["event"] = "trial_start".into(),
+                Mark::Set {
+                    stimulus,
+                    object,
+                    diopters,
+                    contrast,
+                } => {
+                    v["event"] = "set".into();
+                    v["stimulus"] = stimulus.into();
+                    v["object"] = object.into();
+                    v["diopters"] = diopters.into();
+                    v["contrast"] = contrast.into();
+                }
                 Mark::TrialEnd(t) => {
                     v["event"] = "trial_end".into();
                     v["trial"] = t.into();
@@ -394,6 +546,10 @@ impl Schedule {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn grating() -> Vec<ObjectInfo> {
+        adjust::objects(&crate::scene::load_scene("builtin:grating?diopters=2.5").unwrap())
+    }
 
     fn run(s: &mut Schedule, frames: u64) -> Vec<FrameContent> {
         (0..frames).map(|f| s.frame(f, f, f * 25_000_000)).collect()
@@ -417,14 +573,45 @@ mod tests {
             "not json",
         ] {
             let e = parse_command(bad).unwrap_err();
-            assert!(!e.contains('\n'), "{bad}: {e}");
+            assert!(!e.message.contains('\n'), "{bad}: {e:?}");
         }
+        for (bad, key) in [
+            (
+                r#"{"cmd":"show","stimulus":"a","refreshes":0}"#,
+                Some("refreshes"),
+            ),
+            (
+                r#"{"cmd":"set","stimulus":"a","diopters":0}"#,
+                Some("diopters"),
+            ),
+            (
+                r#"{"cmd":"set","stimulus":"a","diopters":-2}"#,
+                Some("diopters"),
+            ),
+            (
+                r#"{"cmd":"set","stimulus":"a","contrast":1.2}"#,
+                Some("contrast"),
+            ),
+            (r#"{"cmd":"set","stimulus":"a"}"#, Some("diopters")),
+            (r#"{"cmd":"set","stimulus":"a","size":2}"#, None),
+        ] {
+            assert_eq!(parse_command(bad).unwrap_err().key, key, "{bad}");
+        }
+        assert_eq!(
+            parse_command(r#"{"cmd":"set","stimulus":"a","contrast":0.5}"#).unwrap(),
+            Command::Set {
+                stimulus: "a".into(),
+                object: None,
+                diopters: None,
+                contrast: Some(0.5)
+            }
+        );
     }
 
     #[test]
     fn a_stimulus_shows_for_exactly_its_refreshes_then_blank() {
         let mut s = Schedule::default();
-        s.ready("g", 1);
+        s.ready("g", 1, grating());
         s.push(Command::TrialStart { trial: "t1".into() });
         s.push(Command::Show {
             stimulus: "g".into(),
@@ -470,7 +657,7 @@ mod tests {
         });
         assert!(s.frame(0, 0, 0).blank);
         assert!(s.take_events().is_empty());
-        s.ready("g", 2);
+        s.ready("g", 2, grating());
         assert_eq!(s.frame(1, 1, 0).scene, 2);
         assert!(s.frame(2, 2, 0).blank);
         let e = s.take_events();
@@ -498,5 +685,78 @@ mod tests {
         let e = s.take_events();
         assert_eq!(e.len(), 1);
         assert_eq!(e[0]["event"], "timeout");
+    }
+
+    #[test]
+    fn a_set_changes_its_object_from_the_frame_it_is_reached_at() {
+        let mut s = Schedule::default();
+        s.ready("g", 1, grating());
+        let fronto = adjust::objects(&crate::scene::load_scene("builtin:fronto").unwrap());
+        s.ready("f", 2, fronto);
+        s.loading("late");
+        s.push(Command::Show {
+            stimulus: "g".into(),
+            refreshes: 2,
+        });
+        let set = |stimulus: &str, object, diopters, contrast| Command::Set {
+            stimulus: stimulus.into(),
+            object,
+            diopters,
+            contrast,
+        };
+        s.push(set("g", None, Some(2.0), Some(0.5)));
+        s.push(Command::Show {
+            stimulus: "g".into(),
+            refreshes: 2,
+        });
+        // Each of these is an error event naming its key; the run goes on.
+        s.push(set("f", None, Some(2.0), None));
+        s.push(set("f", Some(9), Some(2.0), None));
+        s.push(set("f", Some(1), None, Some(0.5)));
+        s.push(set("nope", None, Some(2.0), None));
+        s.push(set("late", None, Some(2.0), None));
+        let f = run(&mut s, 5);
+        assert!(f[0].changes.is_empty() && f[1].changes.is_empty());
+        // Reached when the first show ends: applied before frame 2 is drawn,
+        // the first of the second show.
+        assert_eq!(f[2].changes.len(), 1);
+        let (scene, object, c) = f[2].changes[0];
+        assert_eq!((scene, object), (1, 0));
+        assert!((c.scale.unwrap() - 1.25).abs() < 1e-6);
+        assert!((c.contrast.unwrap().gain - 0.5).abs() < 1e-6);
+        assert!(!f[2].blank && f[2].scene == 1);
+        let keys: Vec<_> = s
+            .take_events()
+            .iter()
+            .map(|e| (e["event"].clone(), e["key"].clone()))
+            .collect();
+        assert_eq!(
+            keys,
+            [
+                ("error".into(), "object".into()),
+                ("error".into(), "object".into()),
+                ("error".into(), "contrast".into()),
+                ("error".into(), "stimulus".into()),
+            ]
+        );
+        // The set on a stimulus still loading waits for it, blank.
+        assert!(f[4].blank && !s.idle());
+        s.ready("late", 3, grating());
+        assert_eq!(s.frame(5, 5, 0).changes.len(), 1);
+        assert!(s.idle());
+        // The set's event comes with the frame it was drawn in.
+        let ev = s.shown(&Shown {
+            frame: 2,
+            shown_refresh: 2,
+            target_refresh: 2,
+            onset_ns: 50,
+            intended_onset_ns: 50,
+            missed: 0,
+        });
+        let names: Vec<&str> = ev.iter().map(|e| e["event"].as_str().unwrap()).collect();
+        assert_eq!(names, ["offset", "set", "onset"]);
+        assert_eq!(ev[1]["diopters"], 2.0);
+        assert_eq!(ev[1]["contrast"], 0.5);
+        assert_eq!(ev[1]["refresh"], 2);
     }
 }

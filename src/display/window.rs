@@ -456,6 +456,10 @@ impl Presenter for WindowPresenter<'_> {
             let c = s.frame(plan.index, plan.target_refresh, self.clock.now_ns());
             work.blank = c.blank;
             work.scene = c.scene;
+            // Into this slot's object buffer as it is recorded (`submit`).
+            for (scene, object, change) in &c.changes {
+                self.renderer.change_object(*scene, *object, change)?;
+            }
         }
         // The copy into the swapchain image is part of the frame's own
         // submission: only vkQueuePresentKHR is left for `present`.

@@ -1,8 +1,12 @@
 //! The scene's objects as the shaders read them (model and normal matrices,
 //! material), one buffer per frame in flight so that animating frame k never
-//! writes what the GPU still reads for frame k-1.
+//! writes what the GPU still reads for frame k-1. A `set` (an object moved
+//! or its contrast changed in place, `scene/adjust.rs`) changes the objects
+//! at rest and is written into each slot's buffer when that slot is next
+//! recorded, so it too never touches a frame in flight.
 
 use crate::gpu::{Buffer, Device};
+use crate::scene::adjust::Change;
 use crate::scene::{Scene, Spin, Translation};
 use anyhow::Result;
 use ash::vk;
@@ -19,7 +23,9 @@ pub struct ObjectGpu {
     pub unlit: u32,
     /// Index of its map, or NO_TEXTURE.
     pub texture: u32,
-    pub pad: [u32; 2],
+    /// Vertex radiance v is shown as mean + gain · (v − mean): 1 and 0 as loaded.
+    pub contrast_gain: f32,
+    pub contrast_mean: f32,
 }
 
 const NO_TEXTURE: u32 = u32::MAX;
@@ -30,8 +36,13 @@ const _: () = assert!(std::mem::size_of::<ObjectGpu>() == 176);
 pub struct SceneObjects {
     /// One per frame slot, host-visible.
     buffers: Vec<Buffer>,
-    /// At rest (time 0), what animation starts from.
+    /// At rest (time 0), what animation starts from: as loaded, with the
+    /// changes `set` since.
     rest: Vec<ObjectGpu>,
+    /// Each object's model as loaded (a `set` scale is relative to it).
+    loaded_models: Vec<Mat4>,
+    /// Per slot: `rest` changed since its buffer was written.
+    stale: Vec<bool>,
     spins: Vec<Spin>,
     translations: Vec<Translation>,
     /// Objects that move, each once.
@@ -50,10 +61,11 @@ impl SceneObjects {
                 specular_shininess: o.material.specular.extend(o.material.shininess),
                 unlit: o.material.unlit as u32,
                 texture: o.material.texture.map_or(NO_TEXTURE, |t| t as u32),
-                pad: [0; 2],
+                contrast_gain: 1.0,
+                contrast_mean: 0.0,
             })
             .collect();
-        let buffers = (0..slots.max(1))
+        let buffers: Vec<Buffer> = (0..slots.max(1))
             .map(|i| {
                 Buffer::with_data(
                     device,
@@ -68,7 +80,9 @@ impl SceneObjects {
         moving.sort_unstable();
         moving.dedup();
         Ok(SceneObjects {
+            stale: vec![false; buffers.len()],
             buffers,
+            loaded_models: rest.iter().map(|o| o.model).collect(),
             rest,
             spins: scene.spins.clone(),
             translations: scene.translations.clone(),
@@ -87,6 +101,38 @@ impl SceneObjects {
     /// Whether anything is uploaded per frame (only for animated scenes).
     pub fn animated(&self) -> bool {
         !self.moving.is_empty()
+    }
+
+    /// Object `object` changed as `change` says, from the next frame
+    /// recorded in each slot on ([`Self::sync`]). Out of range: an error.
+    pub fn change(&mut self, object: usize, change: &Change) -> Result<()> {
+        let Some(o) = self.rest.get_mut(object) else {
+            anyhow::bail!(
+                "set: no object {object} (the scene has {})",
+                self.rest.len()
+            );
+        };
+        if let Some(s) = change.scale {
+            // About the head centre (the head frame's origin): every point
+            // keeps its direction, so its angular size stays.
+            o.model = Mat4::from_scale(glam::Vec3::splat(s)) * self.loaded_models[object];
+            o.normal = normal_matrix(o.model);
+        }
+        if let Some(c) = change.contrast {
+            o.contrast_gain = c.gain;
+            o.contrast_mean = c.mean;
+        }
+        self.stale.iter_mut().for_each(|s| *s = true);
+        Ok(())
+    }
+
+    /// Slot `slot`'s buffer, which no frame in flight may be reading, brought
+    /// up to the objects at rest if a `set` changed them since.
+    pub fn sync(&mut self, slot: usize) -> Result<()> {
+        if std::mem::take(&mut self.stale[slot]) {
+            self.buffers[slot].write(0, crate::gpu::buffer::as_bytes(&self.rest))?;
+        }
+        Ok(())
     }
 
     /// Objects turn (spins, about their own origin) and move (translations)

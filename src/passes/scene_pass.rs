@@ -382,6 +382,16 @@ impl ScenePass {
         self.objects.animated()
     }
 
+    /// Changes object `object` in place (a `set`); see [`SceneObjects::change`].
+    pub fn change(&mut self, object: usize, change: &crate::scene::adjust::Change) -> Result<()> {
+        self.objects.change(object, change)
+    }
+
+    /// Brings slot `slot`'s objects up to the changes made; see [`SceneObjects::sync`].
+    pub fn sync(&mut self, slot: usize) -> Result<()> {
+        self.objects.sync(slot)
+    }
+
     /// Animates frame slot `slot` to time `t` (s); see [`SceneObjects::set_time`].
     pub fn set_time(&mut self, slot: usize, t: f64) -> Result<()> {
         self.objects.set_time(slot, t)

@@ -300,7 +300,8 @@ fn scene_blocks_match_their_rust_structs() {
                 field!(ObjectGpu, specular_shininess, ["specular_shininess"]),
                 field!(ObjectGpu, unlit, ["unlit"]),
                 field!(ObjectGpu, texture, ["texture"]),
-                field!(ObjectGpu, pad, ["pad1", "pad2"]),
+                field!(ObjectGpu, contrast_gain, ["contrast_gain"]),
+                field!(ObjectGpu, contrast_mean, ["contrast_mean"]),
             ],
         );
         assert_eq!(

@@ -409,8 +409,12 @@ impl Renderer {
                     .with_context(|| format!("no scene {i}"))?,
             ),
         };
-        if let (Some(t), Some(s)) = (work.and_then(|w| w.time_s), scene.as_deref_mut()) {
-            s.set_time(slot, t)?;
+        if let Some(s) = scene.as_deref_mut() {
+            // This slot's frame has finished (`begin`): its objects may change.
+            s.sync(slot)?;
+            if let Some(t) = work.and_then(|w| w.time_s) {
+                s.set_time(slot, t)?;
+            }
         }
         let scene = scene.map(|s| &*s);
         let mut steps: Vec<Step<'_>> = Vec::new();
@@ -547,6 +551,22 @@ impl Renderer {
     /// Builds scene passes for this renderer, on any thread.
     pub fn scene_builder(&self) -> SceneBuilder {
         self.builder.clone()
+    }
+
+    /// Object `object` of scene `scene` (0 the renderer's own, else one
+    /// `add_scene` returned) changed in place, from the next frame submitted.
+    pub fn change_object(
+        &mut self,
+        scene: usize,
+        object: usize,
+        change: &crate::scene::adjust::Change,
+    ) -> Result<()> {
+        let pass = match scene {
+            0 => self.scene.as_mut(),
+            i => self.more_scenes.get_mut(i - 1),
+        };
+        pass.with_context(|| format!("no scene {scene}"))?
+            .change(object, change)
     }
 
     /// A scene built by `scene_builder` (its uploads done), from now on

@@ -205,6 +205,12 @@ pub fn grating_scene(g: &Grating) -> Scene {
     }
     let m = s.add_mesh(mesh);
     s.add(m, Mat4::IDENTITY, Material::emissive(Vec3::ONE));
+    let o = s.objects.last_mut().expect("just added");
+    o.distance_m = Some(d);
+    o.modulation = Some(super::Modulation {
+        mean: g.mean,
+        contrast: g.contrast,
+    });
     s
 }
 
@@ -287,6 +293,8 @@ pub fn fuse_scene(f: &Fuse) -> Scene {
     }
     let m = s.add_mesh(mesh);
     s.add(m, Mat4::IDENTITY, Material::emissive(Vec3::splat(0.9)));
+    // `set`'s diopters move the surround (the centre keeps its ratio).
+    s.objects.last_mut().expect("just added").distance_m = Some(f.distance_m);
     s
 }
 

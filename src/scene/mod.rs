@@ -1,6 +1,7 @@
 //! Scenes: meshes placed in the head frame, with simple materials and light.
 //! Pure data; the scene pass uploads it.
 
+pub mod adjust;
 pub mod builtin;
 pub mod effects;
 pub mod file;
@@ -75,6 +76,20 @@ pub struct Object {
     /// Model -> head frame (m).
     pub model: Mat4,
     pub material: Material,
+    /// The distance its `diopters` refer to (a grating's plane); None: its
+    /// bounding box's centre's (`adjust.rs`).
+    pub distance_m: Option<f32>,
+    /// Its emitted radiance's mean and contrast, where the scene knows them
+    /// (a grating's); None: read from its vertices when needed.
+    pub modulation: Option<Modulation>,
+}
+
+/// An emitted radiance of mean·(1 + contrast·s), s within −1..=1.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Modulation {
+    pub mean: f32,
+    /// Michelson contrast, 0..=1.
+    pub contrast: f32,
 }
 
 /// An object turning about an axis through its own origin.
@@ -151,6 +166,8 @@ impl Scene {
             mesh,
             model,
             material,
+            distance_m: None,
+            modulation: None,
         });
     }
 
