@@ -52,7 +52,7 @@ impl Endpoint {
 
 enum Built {
     /// Name, pass, what a `set` may change of its objects, build ms.
-    Ready(String, ScenePass, Vec<ObjectInfo>, f64),
+    Ready(String, Box<ScenePass>, Vec<ObjectInfo>, f64),
     Failed(String, String),
 }
 
@@ -135,7 +135,7 @@ impl Control {
         while let Ok(b) = self.built.try_recv() {
             match b {
                 Built::Ready(name, pass, objects, ms) => {
-                    let scene = renderer.add_scene(pass);
+                    let scene = renderer.add_scene(*pass);
                     schedule.ready(&name, scene, objects);
                     self.emit(&json!({"event": "loaded", "stimulus": name, "build_ms": ms}))?;
                 }
@@ -161,7 +161,9 @@ impl Control {
             let r = crate::scene::load_scene(&scene)
                 .and_then(|s| Ok((builder.build(&s)?, adjust::objects(&s))));
             let _ = tx.send(match r {
-                Ok((p, o)) => Built::Ready(name, p, o, start.elapsed().as_secs_f64() * 1e3),
+                Ok((p, o)) => {
+                    Built::Ready(name, Box::new(p), o, start.elapsed().as_secs_f64() * 1e3)
+                }
                 Err(e) => {
                     Built::Failed(name, crate::calibration::error::one_line(&format!("{e:#}")))
                 }
