@@ -1,5 +1,9 @@
 //! Dioptra: a renderer for multi-focal-plane stereo displays (Akeley 2004).
 
+// `!(x <= limit)` is how the input checks refuse NaN along with values out
+// of range; `x > limit` would let NaN through.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 pub mod align;
 pub mod bench;
 pub mod calibration;

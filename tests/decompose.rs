@@ -68,7 +68,7 @@ fn make_dir(
 }
 
 fn check_lum(x: u32, y: u32, size: u32) -> f32 {
-    if (x / size + y / size) % 2 == 0 {
+    if (x / size + y / size).is_multiple_of(2) {
         0.8
     } else {
         0.1

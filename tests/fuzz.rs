@@ -694,7 +694,7 @@ fn check_mesh(what: &str, m: &Mesh) -> Result<(), String> {
         finite(what, &v.colour)?;
         finite(what, &v.uv)?;
     }
-    if m.indices.len() % 3 != 0 {
+    if !m.indices.len().is_multiple_of(3) {
         return Err(format!("{what}: {} indices", m.indices.len()));
     }
     if let Some(i) = m.indices.iter().find(|&&i| i as usize >= m.vertices.len()) {

@@ -757,10 +757,10 @@ fn flash_frames_are_logged_and_checked_against_a_diode() {
         let frame: u64 = r[col("frame")].parse().unwrap();
         assert_eq!(
             r[col("flash")],
-            if frame % 3 == 0 { "1" } else { "0" },
+            if frame.is_multiple_of(3) { "1" } else { "0" },
             "{l}"
         );
-        if frame % 3 == 0 {
+        if frame.is_multiple_of(3) {
             flashes += 1;
             if frame != 30 {
                 let onset: u64 = r[col("onset_monotonic_ns")].parse().unwrap();

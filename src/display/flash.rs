@@ -51,7 +51,7 @@ pub struct FlashPattern {
 impl FlashPattern {
     /// Whether the patch is white on presented frame `frame`.
     pub fn white(&self, frame: u64) -> bool {
-        frame % self.every as u64 == 0
+        frame.is_multiple_of(self.every as u64)
     }
 }
 

@@ -154,7 +154,7 @@ impl Recorder {
             (step.record)(cmd)?;
         }
         if open.is_some() {
-            if let Some(p) = profiler.as_deref_mut() {
+            if let Some(p) = profiler {
                 p.end(cmd)?;
             }
         }

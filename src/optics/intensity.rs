@@ -14,6 +14,7 @@
 //!   f = (y_i - g(c0)) / Delta_i exceeds the threshold (k + 1/2) / 64 of the
 //!   pixel's cell; over one 8x8 dither tile the upper code is used in
 //!   round(64 f) of 64 pixels, so the tile mean is within Delta_i / 128 of y_i.
+//!
 //! Through the gain, plane i's error in radiance units is (G_i / G_ref) times
 //! that, and the bounds of two planes add.
 

@@ -88,7 +88,7 @@ impl PresentPass {
             crate::gpu::buffer::as_bytes(&lut),
             vk::BufferUsageFlags::STORAGE_BUFFER,
         )?;
-        let codes = (1usize << cal.monitor.bits_per_channel) as usize;
+        let codes = 1usize << cal.monitor.bits_per_channel;
         let index = transfer_index(&lut, codes);
         let index_buf = Buffer::with_data(
             device,

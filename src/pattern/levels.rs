@@ -36,69 +36,6 @@ impl FromStr for Levels {
     }
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn steps_and_ends() {
-        assert_eq!("0:255:17".parse::<Levels>().unwrap().codes.len(), 16);
-        assert_eq!("0:10:4".parse::<Levels>().unwrap().codes, vec![0, 4, 8, 10]);
-        assert!("0:255".parse::<Levels>().is_err());
-        assert!("0:255:0".parse::<Levels>().is_err());
-        assert!("9:3:1".parse::<Levels>().is_err());
-    }
-
-    /// Each level is held from its first frame's shown time, not from when
-    /// it was rendered; frames every 25 ms, shown 60 ms after they start.
-    #[test]
-    fn levels_are_held_from_when_they_are_shown() {
-        let cal = crate::calibration::Calibration::builtin();
-        let flat: super::super::Pattern = "flat:0".parse().unwrap();
-        let levels: Levels = "0:255:255".parse().unwrap();
-        let mut run = LevelRun::new(&levels, &flat, &cal, 100).unwrap();
-        let (period, latency) = (25_000_000u64, 60_000_000u64);
-        let mut switches = Vec::new();
-        let mut pending: Vec<u64> = Vec::new();
-        for frame in 0..40u64 {
-            let now = frame * period;
-            // Frames shown by now are reported first.
-            pending.retain(|&f| {
-                let shown = f * period + latency;
-                if shown <= now {
-                    run.frame_shown(f, shown, true);
-                    false
-                } else {
-                    true
-                }
-            });
-            match run.before_frame(frame, now) {
-                LevelStep::Keep => {}
-                LevelStep::Switch(_) => switches.push(frame),
-                LevelStep::Done => {
-                    switches.push(frame);
-                    break;
-                }
-            }
-            pending.push(frame);
-        }
-        // Level 0 (frame 0) shown at 60 ms, held to 160 ms: frame 7 (175 ms)
-        // switches; it is shown at 235 ms, held to 335 ms: frame 14 ends.
-        assert_eq!(switches, vec![7, 14]);
-        let log = run.log_csv();
-        assert_eq!(log.lines().count(), 3, "{log}");
-        assert!(
-            log.lines()
-                .nth(2)
-                .unwrap()
-                .starts_with("255,7,235000000,0.175000,true"),
-            "{log}"
-        );
-        assert!(LevelRun::new(&levels, &"grid".parse().unwrap(), &cal, 100).is_err());
-        assert!(LevelRun::new(&"0:300:100".parse().unwrap(), &flat, &cal, 100).is_err());
-    }
-}
-
 /// A photometry run (`run --pattern flat --levels`): which level is shown,
 /// until when, and when each was first shown. Each level is held for the
 /// hold from its first frame's *shown* time, so a photometer sees it for
@@ -214,5 +151,68 @@ impl LevelRun {
             ));
         }
         s
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn steps_and_ends() {
+        assert_eq!("0:255:17".parse::<Levels>().unwrap().codes.len(), 16);
+        assert_eq!("0:10:4".parse::<Levels>().unwrap().codes, vec![0, 4, 8, 10]);
+        assert!("0:255".parse::<Levels>().is_err());
+        assert!("0:255:0".parse::<Levels>().is_err());
+        assert!("9:3:1".parse::<Levels>().is_err());
+    }
+
+    /// Each level is held from its first frame's shown time, not from when
+    /// it was rendered; frames every 25 ms, shown 60 ms after they start.
+    #[test]
+    fn levels_are_held_from_when_they_are_shown() {
+        let cal = crate::calibration::Calibration::builtin();
+        let flat: super::super::Pattern = "flat:0".parse().unwrap();
+        let levels: Levels = "0:255:255".parse().unwrap();
+        let mut run = LevelRun::new(&levels, &flat, &cal, 100).unwrap();
+        let (period, latency) = (25_000_000u64, 60_000_000u64);
+        let mut switches = Vec::new();
+        let mut pending: Vec<u64> = Vec::new();
+        for frame in 0..40u64 {
+            let now = frame * period;
+            // Frames shown by now are reported first.
+            pending.retain(|&f| {
+                let shown = f * period + latency;
+                if shown <= now {
+                    run.frame_shown(f, shown, true);
+                    false
+                } else {
+                    true
+                }
+            });
+            match run.before_frame(frame, now) {
+                LevelStep::Keep => {}
+                LevelStep::Switch(_) => switches.push(frame),
+                LevelStep::Done => {
+                    switches.push(frame);
+                    break;
+                }
+            }
+            pending.push(frame);
+        }
+        // Level 0 (frame 0) shown at 60 ms, held to 160 ms: frame 7 (175 ms)
+        // switches; it is shown at 235 ms, held to 335 ms: frame 14 ends.
+        assert_eq!(switches, vec![7, 14]);
+        let log = run.log_csv();
+        assert_eq!(log.lines().count(), 3, "{log}");
+        assert!(
+            log.lines()
+                .nth(2)
+                .unwrap()
+                .starts_with("255,7,235000000,0.175000,true"),
+            "{log}"
+        );
+        assert!(LevelRun::new(&levels, &"grid".parse().unwrap(), &cal, 100).is_err());
+        assert!(LevelRun::new(&"0:300:100".parse().unwrap(), &flat, &cal, 100).is_err());
     }
 }

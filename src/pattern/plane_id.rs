@@ -91,7 +91,7 @@ impl Labels {
     pub fn ink(&self, geo: &ViewGeometry, x: u32, y: u32) -> bool {
         let s = Self::cell(geo.layer_size[1]);
         let (gx, gy) = (x / s, y / s);
-        if gy < 1 || gy >= 8 || gx < 1 {
+        if !(1..8).contains(&gy) || gx < 1 {
             return false;
         }
         let col = gx - 1;

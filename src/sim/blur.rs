@@ -192,7 +192,7 @@ pub fn fast_len(n: usize) -> usize {
     loop {
         let mut v = m;
         for p in [2, 3, 5, 7] {
-            while v % p == 0 {
+            while v.is_multiple_of(p) {
                 v /= p;
             }
         }

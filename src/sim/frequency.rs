@@ -112,7 +112,7 @@ impl OtfTable {
 /// Next even length >= n whose only prime factors are 2, 3, 5, 7.
 pub fn fast_even_len(n: usize) -> usize {
     let mut m = super::blur::fast_len(n.max(2));
-    while m % 2 != 0 {
+    while !m.is_multiple_of(2) {
         m = super::blur::fast_len(m + 1);
     }
     m

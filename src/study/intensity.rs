@@ -6,8 +6,8 @@
 //! Per plane tile, every 8 x 8 block of monitor pixels aligned as the dither
 //! matrix is (the eye integrates a dither tile; docs/intensity.md) gets the
 //! mean of (decoded - target) over its pixels, in the reference plane's
-//! luminance (divided by the plane's gain ratio), on Y = 0.2126 R + 0.7152 G
-//! + 0.0722 B. The target of a pixel is what the present pass is asked to
+//! luminance (divided by the plane's gain ratio), on
+//! Y = 0.2126 R + 0.7152 G + 0.0722 B. The target of a pixel is what the present pass is asked to
 //! encode there: the bilinear sample of its layer times the gain ratio,
 //! clamped to the displayable [0, 1] (`crate::render::present_reference`).
 //! A visual line through one of the eye's grid directions (every 8th pixel
