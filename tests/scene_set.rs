@@ -143,3 +143,93 @@ fn a_set_grating_renders_as_one_loaded_with_its_values() {
     }
     ctx.check_validation().unwrap();
 }
+
+/// Hard cases of a set, with known answers: nearer than the nearest plane
+/// (5 D) all of the grating's light is on the nearest plane's layers;
+/// beyond the farthest (0.01 D, 100 m, and 1e-6 D, 1000 km: a scale of
+/// 2.5 million) all on the farthest's; nearer than the near clip (100 D,
+/// 1 cm, against 0.05 m) nothing is drawn; contrast 0 is a uniform field at
+/// the mean, so every surface pixel of a layer holds the same radiance (the
+/// mean times that layer's weight). No NaN or infinity anywhere.
+#[test]
+fn hard_sets_keep_to_their_known_answers() {
+    let cal = Calibration::builtin();
+    let ctx = GpuContext::new(&ContextOptions::validating()).unwrap();
+    let scene = load_scene("builtin:grating?cpd=3&diopters=2.54&mean=0.4").unwrap();
+    let info = objects(&scene);
+    let mut r = Renderer::new(&ctx.device, &cal, &scene, RenderOptions::default()).unwrap();
+    let planes: Vec<f64> = cal.planes.iter().map(|p| p.diopters()).collect();
+    let nearest = (0..planes.len())
+        .max_by(|&a, &b| planes[a].total_cmp(&planes[b]))
+        .unwrap();
+    let farthest = (0..planes.len())
+        .min_by(|&a, &b| planes[a].total_cmp(&planes[b]))
+        .unwrap();
+    // Light per plane, over both eyes' layers.
+    let light = |r: &mut Renderer, d: f64| -> Vec<f64> {
+        r.change_object(0, 0, &change(&info[0], Some(d), None).unwrap())
+            .unwrap();
+        r.frame().unwrap();
+        let f = read(r);
+        let mut per_plane = vec![0.0; planes.len()];
+        for (l, &[w, h]) in f.sizes.iter().enumerate() {
+            for y in 0..h {
+                for x in 0..w {
+                    let t = f.layers.get(l, x, y);
+                    assert!(t.iter().all(|c| c.is_finite()), "{d} D: {t:?}");
+                    per_plane[r.layout.views[l].plane] += t[0] as f64;
+                }
+            }
+        }
+        assert!(f.depth.iter().all(|z| z.is_finite()), "{d} D");
+        per_plane
+    };
+    for (d, on) in [
+        (5.0, Some(nearest)),
+        (0.01, Some(farthest)),
+        (1e-6, Some(farthest)),
+        (100.0, None),
+    ] {
+        let p = light(&mut r, d);
+        let total: f64 = p.iter().sum();
+        match on {
+            Some(k) => {
+                assert!(p[k] > 1000.0, "{d} D: {p:?}");
+                assert!(p[k] > 0.999 * total, "{d} D: not all on plane {k}: {p:?}");
+            }
+            None => assert_eq!(total, 0.0, "{d} D: drawn nearer than the near clip: {p:?}"),
+        }
+    }
+
+    // Contrast 0 at 2.2 D (between two planes: two weights in play).
+    r.change_object(0, 0, &change(&info[0], Some(2.2), Some(0.0)).unwrap())
+        .unwrap();
+    r.frame().unwrap();
+    let f = read(&r);
+    let [w, h] = f.layers.extent;
+    let mut lit_layers = 0;
+    for (l, &[lw, lh]) in f.sizes.iter().enumerate() {
+        let values: Vec<f32> = (0..lh)
+            .flat_map(|y| (0..lw).map(move |x| (x, y)))
+            .filter(|&(x, y)| {
+                f.depth[(l * h as usize + y as usize) * w as usize + x as usize] > 0.0
+            })
+            .map(|(x, y)| f.layers.get(l, x, y)[0])
+            .collect();
+        let (lo, hi) = values.iter().fold((f32::INFINITY, 0.0f32), |(lo, hi), &v| {
+            (lo.min(v), hi.max(v))
+        });
+        if hi > 0.0 {
+            lit_layers += 1;
+            // The weight varies only with depth, which is constant across a
+            // fronto-parallel grating up to the layer's f16 rounding.
+            assert!(hi - lo <= 2.0 * f16_step(hi), "layer {l}: {lo}..{hi}");
+            assert!(hi <= 0.4 + f16_step(0.4), "layer {l}: {hi} over the mean");
+        }
+    }
+    assert!(
+        lit_layers >= 2,
+        "2.2 D lies between two planes: {lit_layers} lit layers"
+    );
+    ctx.check_validation().unwrap();
+}
