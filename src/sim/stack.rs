@@ -520,41 +520,34 @@ pub fn edge_band(depth_d: &[f32], w: usize, h: usize, radius_px: usize) -> Vec<b
     let r = radius_px as i64;
     let mut rows = vec![false; w * h];
     for y in 0..h {
-        let mut last: i64 = i64::MIN / 2;
-        let mut next = vec![i64::MAX / 2; w];
-        let mut n: i64 = i64::MAX / 2;
-        for x in (0..w).rev() {
-            if step[y * w + x] {
-                n = x as i64;
-            }
-            next[x] = n;
-        }
-        for x in 0..w {
-            if step[y * w + x] {
-                last = x as i64;
-            }
-            rows[y * w + x] = x as i64 - last <= r || next[x] - x as i64 <= r;
-        }
+        dilate_line(&step, &mut rows, y * w, 1, w, r);
     }
     let mut out = vec![false; w * h];
     for x in 0..w {
-        let mut last: i64 = i64::MIN / 2;
-        let mut next = vec![i64::MAX / 2; h];
-        let mut n: i64 = i64::MAX / 2;
-        for y in (0..h).rev() {
-            if rows[y * w + x] {
-                n = y as i64;
-            }
-            next[y] = n;
-        }
-        for y in 0..h {
-            if rows[y * w + x] {
-                last = y as i64;
-            }
-            out[y * w + x] = y as i64 - last <= r || next[y] - y as i64 <= r;
-        }
+        dilate_line(&rows, &mut out, x, w, h, r);
     }
     out
+}
+
+/// One line of a separable dilation, the `len` pixels `start + k · stride`:
+/// `dst` is set where a pixel set in `src` on the line lies within `r`.
+fn dilate_line(src: &[bool], dst: &mut [bool], start: usize, stride: usize, len: usize, r: i64) {
+    let at = |k: usize| start + k * stride;
+    let mut next = vec![i64::MAX / 2; len];
+    let mut n = i64::MAX / 2;
+    for k in (0..len).rev() {
+        if src[at(k)] {
+            n = k as i64;
+        }
+        next[k] = n;
+    }
+    let mut last = i64::MIN / 2;
+    for k in 0..len {
+        if src[at(k)] {
+            last = k as i64;
+        }
+        dst[at(k)] = k as i64 - last <= r || next[k] - k as i64 <= r;
+    }
 }
 
 /// The layered reference `layered` against the pupil-sampled `pupil`
@@ -877,6 +870,23 @@ mod tests {
         }
         // Under the threshold there is no step.
         assert!(edge_band(&step(1.04), w, h, 2).iter().all(|&x| !x));
+        // One nearer pixel at (3, 3): it and its right and lower neighbours
+        // are step pixels (so are its left and upper ones, whose right and
+        // lower neighbour it is); the band is every pixel within 1 of them
+        // along rows and columns both (a square about each).
+        let (w, h) = (9, 8);
+        let mut d = vec![1.0f32; w * h];
+        d[3 * w + 3] = 2.0;
+        let b = edge_band(&d, w, h, 1);
+        let steps = [(3, 3), (4, 3), (3, 4), (2, 3), (3, 2)];
+        for y in 0..h {
+            for x in 0..w {
+                let want = steps.iter().any(|&(sx, sy): &(i64, i64)| {
+                    (x as i64 - sx).abs() <= 1 && (y as i64 - sy).abs() <= 1
+                });
+                assert_eq!(b[y * w + x], want, "{x}, {y}");
+            }
+        }
     }
 
     #[test]
