@@ -3,36 +3,10 @@
 //! scores against `simulate stack` run by hand, and bad input.
 
 use serde_json::Value;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::path::Path;
 
-fn dioptra(args: &[&str], env: &[(&str, &str)]) -> Output {
-    let mut c = Command::new(env!("CARGO_BIN_EXE_dioptra"));
-    c.args(args).current_dir(env!("CARGO_MANIFEST_DIR"));
-    for (k, v) in env {
-        c.env(k, v);
-    }
-    c.output().unwrap()
-}
-
-fn tmp(name: &str) -> PathBuf {
-    let p = std::env::temp_dir().join(format!("dioptra-study-test-{name}-{}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&p);
-    p
-}
-
-fn ok(o: &Output) {
-    assert!(
-        o.status.success(),
-        "stdout: {}\nstderr: {}",
-        String::from_utf8_lossy(&o.stdout),
-        String::from_utf8_lossy(&o.stderr)
-    );
-}
-
-fn json(path: &Path) -> Value {
-    serde_json::from_slice(&std::fs::read(path).unwrap()).unwrap()
-}
+mod study_support;
+use study_support::{dioptra, f, json, ok, tmp};
 
 fn rows<'a>(v: &'a Value, scene: &str) -> Vec<&'a Value> {
     v["rows"]
@@ -47,12 +21,6 @@ fn find<'a>(rows: &[&'a Value], config: &str) -> &'a Value {
     rows.iter()
         .find(|r| r["config"] == config)
         .unwrap_or_else(|| panic!("no row {config}"))
-}
-
-fn f(v: &Value, key: &str) -> f64 {
-    v[key]
-        .as_f64()
-        .unwrap_or_else(|| panic!("{key} is not a number in {v}"))
 }
 
 /// Every number in the report is finite (JSON has no NaN: serde writes null).
