@@ -965,6 +965,7 @@ fn twenty_trials_under_weston() {
     for e in &on {
         let r = &rows[e["frame"].as_u64().unwrap() as usize];
         assert_eq!(r[1], e["stimulus"].as_str().unwrap());
+        assert_eq!(r[10], e["trial"].as_str().unwrap());
         assert_eq!(
             r[4].parse::<u64>().unwrap(),
             e["onset_monotonic_ns"].as_u64().unwrap()

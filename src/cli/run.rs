@@ -612,6 +612,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
                             .and_then(|s| s.content(rec.index))
                         {
                             row.stimulus = c.stimulus.clone();
+                            row.trial = c.trial.clone();
                         }
                         log.write(&row)?;
                     }
@@ -713,5 +714,6 @@ fn onset_row(
         plane: rec.plane.map(|p| cal.planes[p].name.clone()),
         flash: None,
         present_to_light_ns,
+        trial: None,
     }
 }

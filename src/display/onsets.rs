@@ -57,7 +57,7 @@ impl OnsetSource {
 pub struct OnsetRow {
     /// 0-based presented frame number.
     pub frame: u64,
-    /// The stimulus (scene) or trial shown.
+    /// The stimulus (scene) shown, or `blank` (`--control`).
     pub stimulus: String,
     /// Refresh count the frame was meant for (from the first frame shown).
     pub target_refresh: u64,
@@ -72,9 +72,12 @@ pub struct OnsetRow {
     pub flash: Option<bool>,
     /// Included in both onsets (the calibration's `[timing] present_to_light_ms`).
     pub present_to_light_ns: u64,
+    /// `--control`: the trial the frame falls in (between its `trial_start`
+    /// and `trial_end`).
+    pub trial: Option<String>,
 }
 
-pub const CSV_HEADER: &str = "frame,stimulus,target_refresh,intended_onset_monotonic_ns,onset_monotonic_ns,onset_source,missed,plane,flash,present_to_light_ns";
+pub const CSV_HEADER: &str = "frame,stimulus,target_refresh,intended_onset_monotonic_ns,onset_monotonic_ns,onset_source,missed,plane,flash,present_to_light_ns,trial";
 
 /// A CSV field, quoted where it must be (RFC 4180).
 fn csv_field(s: &str) -> String {
@@ -88,7 +91,7 @@ fn csv_field(s: &str) -> String {
 impl OnsetRow {
     pub fn csv(&self) -> String {
         format!(
-            "{},{},{},{},{},{},{},{},{},{}",
+            "{},{},{},{},{},{},{},{},{},{},{}",
             self.frame,
             csv_field(&self.stimulus),
             self.target_refresh,
@@ -100,7 +103,8 @@ impl OnsetRow {
             self.flash
                 .map(|f| (f as u8).to_string())
                 .unwrap_or_default(),
-            self.present_to_light_ns
+            self.present_to_light_ns,
+            self.trial.as_deref().map(csv_field).unwrap_or_default()
         )
     }
 }
@@ -163,6 +167,7 @@ mod tests {
             plane: Some("mid".into()),
             flash: Some(true),
             present_to_light_ns: 5,
+            trial: Some("t1".into()),
         }
     }
 
@@ -171,18 +176,19 @@ mod tests {
         let r = row();
         assert_eq!(
             r.csv(),
-            "7,builtin:grating?cpd=4&diopters=2.2,9,1000,26000,presentation_time,1,mid,1,5"
+            "7,builtin:grating?cpd=4&diopters=2.2,9,1000,26000,presentation_time,1,mid,1,5,t1"
         );
         assert_eq!(r.csv().split(',').count(), CSV_HEADER.split(',').count());
         let q = OnsetRow {
             stimulus: "a,\"b\"".into(),
             plane: None,
             flash: None,
+            trial: None,
             ..r
         };
         assert_eq!(
             q.csv(),
-            "7,\"a,\"\"b\"\"\",9,1000,26000,presentation_time,1,,,5"
+            "7,\"a,\"\"b\"\"\",9,1000,26000,presentation_time,1,,,5,"
         );
     }
 
