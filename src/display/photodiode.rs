@@ -573,7 +573,7 @@ mod tests {
     #[test]
     fn flashes_come_from_the_flash_column() {
         let log = format!(
-            "{}\n0,\"a,b\",0,1,100,presentation_time,0,,1,0\n1,x,1,2,200,presentation_time,0,,0,0\n",
+            "{}\n0,\"a,b\",0,1,100,presentation_time,0,,1,0,t1\n1,x,1,2,200,presentation_time,0,,0,0,\n",
             crate::display::onsets::CSV_HEADER
         );
         let f = parse_flashes("o.csv", &log).unwrap();
@@ -585,7 +585,7 @@ mod tests {
             }]
         );
         let none = format!(
-            "{}\n0,x,0,1,100,presentation_time,0,,,0\n",
+            "{}\n0,x,0,1,100,presentation_time,0,,,0,\n",
             crate::display::onsets::CSV_HEADER
         );
         assert_eq!(

@@ -67,7 +67,7 @@ pub fn check_values(diopters: Option<f64>, contrast: Option<f64>) -> Result<(), 
     if diopters.is_none() && contrast.is_none() {
         return Err(SetError::new(
             "diopters",
-            "set: give diopters, contrast or both",
+            "give diopters, contrast or both",
         ));
     }
     if let Some(d) = diopters {
