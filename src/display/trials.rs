@@ -62,21 +62,47 @@ pub enum Command {
 /// not JSON, or no such command), and a one-line reason.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CommandError {
-    pub key: Option<&'static str>,
+    pub key: Option<String>,
     pub message: String,
 }
 
 impl CommandError {
-    fn at(key: &'static str, message: impl Into<String>) -> Self {
+    fn at(key: &str, message: impl Into<String>) -> Self {
         CommandError {
-            key: Some(key),
+            key: Some(key.to_string()),
             message: format!("{key}: {}", message.into()),
         }
     }
 }
 
+/// Every field of every command, each optional (see `parse_command`).
+#[derive(Deserialize)]
+#[allow(dead_code)] // read only for their types
+struct AnyFields {
+    cmd: Option<String>,
+    stimulus: Option<String>,
+    scene: Option<String>,
+    trial: Option<String>,
+    refreshes: Option<u32>,
+    timeout_ms: Option<f64>,
+    object: Option<usize>,
+    diopters: Option<f64>,
+    contrast: Option<f64>,
+}
+
 /// A command from its line, or a one-line reason it is not one.
 pub fn parse_command(line: &str) -> Result<Command, CommandError> {
+    // First as every field a command may have, through serde_path_to_error,
+    // so that a value of the wrong type names its key (as calibration files
+    // do, `calibration/mod.rs`); the tagged enum below loses the path.
+    serde_path_to_error::deserialize::<_, AnyFields>(&mut serde_json::Deserializer::from_str(line))
+        .map_err(|e| {
+            let path = e.path().to_string();
+            CommandError {
+                key: (!path.is_empty() && path != ".").then_some(path),
+                message: e.inner().to_string(),
+            }
+        })?;
     let c: Command = serde_json::from_str(line).map_err(|e| CommandError {
         key: None,
         message: e.to_string(),
@@ -594,8 +620,20 @@ mod tests {
             ),
             (r#"{"cmd":"set","stimulus":"a"}"#, Some("diopters")),
             (r#"{"cmd":"set","stimulus":"a","size":2}"#, None),
+            (
+                r#"{"cmd":"set","stimulus":"a","diopters":"2"}"#,
+                Some("diopters"),
+            ),
+            (
+                r#"{"cmd":"show","stimulus":"a","refreshes":-3}"#,
+                Some("refreshes"),
+            ),
+            (
+                r#"{"cmd":"set","stimulus":7,"contrast":0.5}"#,
+                Some("stimulus"),
+            ),
         ] {
-            assert_eq!(parse_command(bad).unwrap_err().key, key, "{bad}");
+            assert_eq!(parse_command(bad).unwrap_err().key.as_deref(), key, "{bad}");
         }
         assert_eq!(
             parse_command(r#"{"cmd":"set","stimulus":"a","contrast":0.5}"#).unwrap(),

@@ -65,10 +65,7 @@ impl SetError {
 /// looked at (the command's own range checks).
 pub fn check_values(diopters: Option<f64>, contrast: Option<f64>) -> Result<(), SetError> {
     if diopters.is_none() && contrast.is_none() {
-        return Err(SetError::new(
-            "diopters",
-            "give diopters, contrast or both",
-        ));
+        return Err(SetError::new("diopters", "give diopters, contrast or both"));
     }
     if let Some(d) = diopters {
         // An object cannot be scaled out to infinity (0 D).
