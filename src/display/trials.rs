@@ -103,9 +103,14 @@ pub fn parse_command(line: &str) -> Result<Command, CommandError> {
                 message: e.inner().to_string(),
             }
         })?;
-    let c: Command = serde_json::from_str(line).map_err(|e| CommandError {
-        key: None,
-        message: e.to_string(),
+    let c: Command = serde_json::from_str(line).map_err(|e| {
+        let message = e.to_string();
+        // serde's "missing field `refreshes`" names the key it wants.
+        let key = message
+            .strip_prefix("missing field `")
+            .and_then(|m| m.split_once('`'))
+            .map(|(k, _)| k.to_string());
+        CommandError { key, message }
     })?;
     match &c {
         Command::Show { refreshes: 0, .. } | Command::Blank { refreshes: 0 } => {
@@ -632,6 +637,7 @@ mod tests {
                 r#"{"cmd":"set","stimulus":7,"contrast":0.5}"#,
                 Some("stimulus"),
             ),
+            (r#"{"cmd":"show","stimulus":"a"}"#, Some("refreshes")),
         ] {
             assert_eq!(parse_command(bad).unwrap_err().key.as_deref(), key, "{bad}");
         }
