@@ -79,14 +79,17 @@ class Dioptra:
         return e
 
     def wait_for(self, event, timeout_s=None, **match):
-        """Events up to and including the first `event` whose fields match."""
+        """Events up to and including the first `event` whose fields match;
+        an error event on the way raises DioptraError with its message."""
         seen = []
         while True:
             e = self.next_event(timeout_s)
             if e is None:
                 raise DioptraError("the display ended while waiting for %r" % event)
             seen.append(e)
-            if e.get("event") == "error" and e.get("stimulus") == match.get("stimulus"):
+            if e.get("event") == "error":
+                # A bad command, set or load of ours: the display went on
+                # without it, so the experiment should not.
                 raise DioptraError(e.get("message"))
             if e.get("event") == event and all(e.get(k) == v for k, v in match.items()):
                 return seen

@@ -450,7 +450,11 @@ impl Schedule {
             Some(o) => {
                 return Err(err(
                     "object",
-                    format!("'{stimulus}' has {} objects, no object {o}", infos.len()),
+                    format!(
+                        "'{stimulus}' has {} object{}, no object {o}",
+                        infos.len(),
+                        if infos.len() == 1 { "" } else { "s" }
+                    ),
                 ))
             }
             None if infos.len() == 1 => 0,
