@@ -164,6 +164,35 @@ impl Default for Grating {
 }
 
 impl Grating {
+    /// From `builtin:grating`'s keys (its defaults for those not given),
+    /// each checked against its range.
+    pub fn from_params(p: &mut super::spec::Params) -> anyhow::Result<Grating> {
+        p.keys(&[
+            "cpd",
+            "distance_m",
+            "diopters",
+            "contrast",
+            "mean",
+            "width_deg",
+            "height_deg",
+            "phase_deg",
+        ])?;
+        let d = Grating::default();
+        let g = Grating {
+            cpd: p.within("cpd", d.cpd, 0.01, 60.0)?,
+            distance_m: p.distance(d.distance_m)?,
+            contrast: p.within("contrast", d.contrast, 0.0, 1.0)?,
+            mean: p.positive("mean", d.mean)?,
+            width_deg: p.within("width_deg", d.width_deg, 0.01, 60.0)?,
+            height_deg: p.within("height_deg", d.height_deg, 0.01, 60.0)?,
+            phase_deg: p.f32("phase_deg", d.phase_deg)?,
+        };
+        if g.sample_count() > 1_000_000 {
+            return Err(p.err("cpd", "cpd x width_deg too large (over 62,500 cycles)"));
+        }
+        Ok(g)
+    }
+
     /// Radiance at azimuth `deg` (degrees from straight ahead, head centre).
     pub fn radiance(&self, deg: f32) -> f32 {
         let phase = std::f32::consts::TAU * self.cpd * deg + self.phase_deg.to_radians();
@@ -368,32 +397,7 @@ pub fn from_spec(spec: &str) -> anyhow::Result<Scene> {
                 occlusion_scene(near, far)
             }
         }
-        "grating" => {
-            p.keys(&[
-                "cpd",
-                "distance_m",
-                "diopters",
-                "contrast",
-                "mean",
-                "width_deg",
-                "height_deg",
-                "phase_deg",
-            ])?;
-            let d = Grating::default();
-            let g = Grating {
-                cpd: p.within("cpd", d.cpd, 0.01, 60.0)?,
-                distance_m: p.distance(d.distance_m)?,
-                contrast: p.within("contrast", d.contrast, 0.0, 1.0)?,
-                mean: p.positive("mean", d.mean)?,
-                width_deg: p.within("width_deg", d.width_deg, 0.01, 60.0)?,
-                height_deg: p.within("height_deg", d.height_deg, 0.01, 60.0)?,
-                phase_deg: p.f32("phase_deg", d.phase_deg)?,
-            };
-            if g.sample_count() > 1_000_000 {
-                return Err(p.err("cpd", "cpd x width_deg too large (over 62,500 cycles)"));
-            }
-            grating_scene(&g)
-        }
+        "grating" => grating_scene(&Grating::from_params(&mut p)?),
         "fuse" => {
             p.keys(&[
                 "distance_m",

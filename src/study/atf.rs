@@ -39,23 +39,12 @@ impl GratingTarget {
         if p.name != "grating" {
             return Ok(None);
         }
-        // The keys builtin:grating takes (src/scene/builtin.rs).
-        p.keys(&[
-            "cpd",
-            "distance_m",
-            "diopters",
-            "contrast",
-            "mean",
-            "width_deg",
-            "height_deg",
-            "phase_deg",
-        ])?;
-        let d = crate::scene::builtin::Grating::default();
+        let g = crate::scene::builtin::Grating::from_params(&mut p)?;
         Ok(Some(GratingTarget {
-            cpd: p.f32("cpd", d.cpd)? as f64,
-            diopters: 1.0 / p.distance(d.distance_m)? as f64,
-            width_deg: p.f32("width_deg", d.width_deg)? as f64,
-            height_deg: p.f32("height_deg", d.height_deg)? as f64,
+            cpd: g.cpd as f64,
+            diopters: 1.0 / g.distance_m as f64,
+            width_deg: g.width_deg as f64,
+            height_deg: g.height_deg as f64,
         }))
     }
 }
