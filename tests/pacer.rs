@@ -348,3 +348,148 @@ fn learns_a_compositors_deadline_and_keeps_every_refresh() {
         );
     }
 }
+
+/// A compositor like `SimCompositor` in front of a GPU that runs one frame at
+/// a time: `render` waits for the frame `in_flight` back to finish on the
+/// GPU (its fence), takes 1 ms of CPU and queues the frame's GPU work behind
+/// the frame before it. The compositor takes a frame at the first compose
+/// after it is handed over *and* its GPU work has ended. GPU time per frame
+/// is `share` of the period with a deterministic jitter of ±`jitter`.
+struct SimGpuCompositor<'a> {
+    clock: &'a SimClock,
+    period: u64,
+    deadline: u64,
+    share: f64,
+    jitter: f64,
+    in_flight: u64,
+    gpu_free: u64,
+    /// GPU end of each frame, by index.
+    gpu_end: BTreeMap<u64, u64>,
+    queued: Vec<(u64, u64)>,
+    reported: usize,
+}
+
+impl SimGpuCompositor<'_> {
+    fn new(clock: &SimClock, share: f64, jitter: f64, in_flight: u64) -> SimGpuCompositor<'_> {
+        SimGpuCompositor {
+            clock,
+            period: PERIOD,
+            deadline: PERIOD * 3 / 10,
+            share,
+            jitter,
+            in_flight,
+            gpu_free: 0,
+            gpu_end: BTreeMap::new(),
+            queued: Vec::new(),
+            reported: 0,
+        }
+    }
+    fn vblank(&self, k: u64) -> u64 {
+        2_000_000 + k * self.period
+    }
+    fn composed(&self, k: u64) -> u64 {
+        self.vblank(k - 1) + self.deadline
+    }
+    fn gpu_ns(&self, index: u64) -> u64 {
+        // Uniform in [-1, 1] from a hash of the index.
+        let h = index.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11;
+        let u = (h as f64 / (1u64 << 53) as f64) * 2.0 - 1.0;
+        (self.period as f64 * self.share * (1.0 + self.jitter * u)) as u64
+    }
+}
+
+impl Presenter for SimGpuCompositor<'_> {
+    fn render(&mut self, plan: &FramePlan, _plane: Option<usize>) -> anyhow::Result<f64> {
+        // The fence of the frame `in_flight` back.
+        if let Some(back) = plan.index.checked_sub(self.in_flight) {
+            if let Some(&end) = self.gpu_end.get(&back) {
+                self.clock.sleep_until_ns(end);
+            }
+        }
+        self.clock.0.set(self.clock.now_ns() + 1_000_000);
+        let start = self.clock.now_ns().max(self.gpu_free);
+        let gpu = self.gpu_ns(plan.index);
+        self.gpu_free = start + gpu;
+        self.gpu_end.insert(plan.index, self.gpu_free);
+        Ok(gpu as f64 / 1e6)
+    }
+    fn gpu_done(&mut self, index: u64) -> Option<dioptra::display::driver::GpuDone> {
+        let end = *self.gpu_end.get(&index)?;
+        (end <= self.clock.now_ns()).then(|| dioptra::display::driver::GpuDone {
+            end_ns: end,
+            gpu_ms: self.gpu_ns(index) as f64 / 1e6,
+        })
+    }
+    fn present(&mut self, plan: &FramePlan) -> anyhow::Result<Vec<Shown>> {
+        if let Some(&(_, k)) = self.queued.last() {
+            // FIFO: wait for the previous frame's compose.
+            let t = self.clock.now_ns().max(self.composed(k));
+            self.clock.0.set(t);
+        }
+        let ready = self.clock.now_ns().max(self.gpu_end[&plan.index]);
+        let mut k = self.queued.last().map_or(1, |&(_, k)| k + 1);
+        while self.composed(k) < ready {
+            k += 1;
+        }
+        self.queued.push((plan.index, k));
+        let now = self.clock.now_ns();
+        let mut shown = Vec::new();
+        while self.reported < self.queued.len() {
+            let (i, k) = self.queued[self.reported];
+            if self.vblank(k) > now {
+                break;
+            }
+            shown.push(Shown {
+                index: i,
+                at_ns: self.vblank(k),
+                observed: true,
+            });
+            self.reported += 1;
+        }
+        Ok(shown)
+    }
+}
+
+/// Refreshes that showed a frame again, in frames `from..` of a run of
+/// `frames` at GPU `share` ± `jitter`, with `in_flight` frames, paced or not.
+fn missed_under_load(share: f64, jitter: f64, in_flight: u64, paced: bool, frames: u64) -> u32 {
+    let clock = SimClock(Cell::new(0));
+    let mut c = SimGpuCompositor::new(&clock, share, jitter, in_flight);
+    let mut p = Pacer::new(PacerConfig::measured(PERIOD));
+    let mut lp = dioptra::display::driver::FrameLoop::default();
+    lp.unpaced = !paced;
+    let mut records = Vec::new();
+    while (records.len() as u64) < frames {
+        records.extend(lp.step(&mut p, &clock, &mut c, None).unwrap());
+    }
+    // The first 150 frames learn the period, the deadline and the render time.
+    records[150..].iter().map(|r| r.missed).sum()
+}
+
+/// The GPU takes 85 % of the period, ±10 %: frames in flight miss no more
+/// refreshes than one frame at a time, and the paced loop keeps within
+/// 0.5 % of frames of what FIFO alone keeps (the goal); at 50 %
+/// and 70 % it misses nothing once it has learnt the deadline.
+#[test]
+fn under_gpu_load_frames_in_flight_miss_no_more_than_one_at_a_time() {
+    let n = 2150;
+    for (share, jitter) in [(0.5, 0.15), (0.7, 0.15), (0.85, 0.15)] {
+        let one = missed_under_load(share, jitter, 1, true, n);
+        let two = missed_under_load(share, jitter, 2, true, n);
+        let fifo = missed_under_load(share, jitter, 2, false, n);
+        eprintln!(
+            "share {share}: missed paced 1 in flight {one}, 2 in flight {two}, unpaced {fifo}"
+        );
+        assert!(
+            two <= one,
+            "share {share}: 2 in flight missed {two}, 1 in flight {one}"
+        );
+        assert!(
+            two as f64 <= fifo as f64 + 0.005 * (n - 150) as f64,
+            "share {share}: paced missed {two}, unpaced {fifo}"
+        );
+        if share < 0.8 {
+            assert_eq!(two, 0, "share {share}");
+        }
+    }
+}

@@ -64,6 +64,8 @@ pub struct RunArgs {
     /// past its deadline). Repeatable, for testing miss counting.
     /// `sync:N:MS` sleeps MS before the Nth present of every try of the
     /// start-up sync test.
+    /// `onset:K:Np` holds the K-th stimulus onset of `--control` trials
+    /// until it misses N refreshes.
     #[arg(long, value_parser = parse_stall)]
     pub inject_stall: Vec<InjectedStall>,
     /// Start every frame at once and let FIFO alone hold it back: measures
@@ -75,6 +77,12 @@ pub struct RunArgs {
     pub resize_storm: u32,
     #[arg(long)]
     pub device: Option<String>,
+    /// Put each frame's GPU time at PCT % of the measured refresh: a busy
+    /// pass spins for what the frame does not take itself (measured at
+    /// start; the statistics' `gpu_load` says how it was made up). For
+    /// measuring pacing under a known load on any machine.
+    #[arg(long, value_name = "PCT", value_parser = parse_gpu_load)]
+    pub gpu_load: Option<f64>,
     /// Frames the CPU may record ahead of the GPU (each with its own command
     /// buffer, object buffer and fence).
     #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u32).range(1..=8))]
@@ -136,6 +144,14 @@ pub struct RunArgs {
     pub align: bool,
 }
 
+fn parse_gpu_load(s: &str) -> Result<f64, String> {
+    let pct: f64 = s
+        .parse()
+        .map_err(|_| format!("bad share '{s}' (a percentage)"))?;
+    crate::display::gpu_load::check_share(pct)?;
+    Ok(pct)
+}
+
 fn parse_xy(s: &str) -> Result<[u32; 2], String> {
     let (x, y) = s.split_once(',').ok_or("expected X,Y")?;
     let p = |v: &str| {
@@ -153,6 +169,8 @@ pub enum InjectedStall {
     Frame(u64, Stall),
     /// Milliseconds before the Nth present of every try of the sync test.
     SyncSample(u64, f64),
+    /// The K-th onset of the run's trials, this many refreshes late.
+    Onset(u64, u32),
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -162,6 +180,19 @@ pub enum Stall {
 }
 
 fn parse_stall(s: &str) -> Result<InjectedStall, String> {
+    if let Some(rest) = s.strip_prefix("onset:") {
+        let (k, v) = rest.split_once(':').ok_or("expected onset:K:Np")?;
+        let k: u64 = k
+            .parse()
+            .ok()
+            .filter(|&k| k >= 1)
+            .ok_or_else(|| format!("bad onset '{k}' (1 is the first)"))?;
+        let n: u32 = v
+            .strip_suffix('p')
+            .and_then(|n| n.parse().ok())
+            .ok_or_else(|| format!("bad refresh count '{v}' (a whole number, then p)"))?;
+        return Ok(InjectedStall::Onset(k, n));
+    }
     let (sync, s) = match s.strip_prefix("sync:") {
         Some(rest) => (true, rest),
         None => (false, s),
@@ -428,12 +459,16 @@ pub fn run(a: &RunArgs) -> Result<()> {
                     presenter.late_by_refreshes.insert(f, n);
                 }
                 InjectedStall::SyncSample(n, ms) => sync_stall = Some((n, ms)),
+                InjectedStall::Onset(k, n) => {
+                    presenter.late_onsets.insert(k, n);
+                }
             }
         }
         let mut sync_cfg = SyncTestConfig::new(a.sync_tolerance_ms, 1e3 / cal.monitor.refresh_hz);
         sync_cfg.period_tolerance = a.sync_period_tolerance_pct / 100.0;
         let mut sync_result = SyncTestResult::skipped(&sync_cfg);
         let mut measured = None;
+        let mut gpu_load = None;
         let mut pacer = Pacer::new(PacerConfig::new((1e9 / nominal_hz) as u64));
         let present_to_light_ns = (cal.present_to_light_ms * 1e6).round() as u64;
         let mut onsets: Option<OnsetLog> = None;
@@ -474,6 +509,15 @@ pub fn run(a: &RunArgs) -> Result<()> {
             }
             if let Some(p) = measured {
                 pacer = Pacer::new(PacerConfig::measured(p as u64));
+            }
+            if let Some(pct) = a.gpu_load {
+                let load = presenter.set_gpu_load(pct, pacer.period_ns())?;
+                if let Some(own) = load.over() {
+                    eprintln!(
+                        "warning: --gpu-load {pct}: the frame alone takes {own:.0} % of the refresh"
+                    );
+                }
+                gpu_load = Some(load);
             }
             // Created once the run is sure to start: a refused run leaves no log.
             if let Some(p) = &a.onsets {
@@ -671,6 +715,9 @@ pub fn run(a: &RunArgs) -> Result<()> {
             json["measured_refresh_ms"] = measured.map(|p| p / 1e6).into();
             json["swapchains"] = presenter.recreated.into();
             json["sync_test"] = serde_json::to_value(&sync_result)?;
+            json["gpu_load"] = serde_json::to_value(gpu_load)?;
+            json["frames_in_flight"] = a.frames_in_flight.into();
+            json["paced"] = (!a.unpaced).into();
             // The per-frame times are on a clock whose 0 is here on CLOCK_MONOTONIC.
             json["clock_origin_monotonic_ns"] = clock.origin_monotonic_ns().into();
             json["swapchain_images"] = presenter.image_count().into();

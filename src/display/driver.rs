@@ -12,17 +12,27 @@ pub trait Presenter {
     /// Renders the frame (for `plane` in sequential mode); returns GPU ms
     /// (of the latest frame whose GPU work is known to have finished).
     fn render(&mut self, plan: &FramePlan, plane: Option<usize>) -> Result<f64>;
-    /// How long the GPU is expected to go on with the frame after `render`
-    /// returned (frames in flight): the frame is ready, for the pacer, that
-    /// much after its submission.
-    fn gpu_pending_ns(&self) -> u64 {
-        0
+    /// When the GPU finished frame `index`'s work, on the pacer's clock,
+    /// and the frame's GPU time, if known by now; never waits. None where
+    /// the presenter cannot tell (then the frame counts as ready when
+    /// `render` returned).
+    fn gpu_done(&mut self, index: u64) -> Option<GpuDone> {
+        let _ = index;
+        None
     }
     /// Submits it for presentation. Returns what became known by then of
     /// earlier frames (or this one), in presentation order: the compositor's
     /// feedback, or, without it, a FIFO queue on Wayland learns of frame n
     /// only when presenting frame n + 1, and only then if that present had to wait.
     fn present(&mut self, plan: &FramePlan) -> Result<Vec<Shown>>;
+}
+
+/// When a frame's GPU work ended (a timestamp after its last command,
+/// mapped to the pacer's clock), and how long it ran.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct GpuDone {
+    pub end_ns: u64,
+    pub gpu_ms: f64,
 }
 
 /// What the presenter learnt of a frame's display.
@@ -47,10 +57,10 @@ pub struct DriveOptions {
 struct Pending {
     plan: FramePlan,
     wake: u64,
-    /// When `render` returned (the CPU's part done).
+    /// When `render` returned (the CPU's part done) and the frame was
+    /// presented: the commit.
     submitted: u64,
-    /// When the frame is expected to be ready (its GPU work done too).
-    submit: u64,
+    /// When `present` returned (after any wait of FIFO's).
     commit: u64,
     gpu_ms: f64,
     plane: Option<usize>,
@@ -89,8 +99,6 @@ impl FrameLoop {
         let plane = sequential_planes.map(|n| plane_for_refresh(plan.target_refresh, n));
         let gpu_ms = presenter.render(&plan, plane)?;
         let submitted = clock.now_ns();
-        // Handed over when its GPU work is done, not when it was submitted.
-        let submit = submitted + presenter.gpu_pending_ns();
         let shown = presenter.present(&plan)?;
         let commit = clock.now_ns();
         self.handed_over = Some((plan, plane));
@@ -98,7 +106,6 @@ impl FrameLoop {
             plan,
             wake,
             submitted,
-            submit,
             commit,
             gpu_ms,
             plane,
@@ -109,17 +116,23 @@ impl FrameLoop {
             while let Some(pos) = self.pending.iter().position(|p| p.plan.index <= fb.index) {
                 let p = self.pending.remove(pos);
                 let observed = fb.observed && p.plan.index == fb.index;
+                // Handed over when both the commit and the GPU's work are
+                // done: the later of the two (a frame committed while the
+                // GPU still ran it is not ready then).
+                let gpu = presenter.gpu_done(p.plan.index);
+                let handover = gpu.map_or(p.submitted, |g| g.end_ns.max(p.submitted));
                 let outcome = if observed {
-                    pacer.presented(&p.plan, p.submit - p.wake, p.submit, fb.at_ns)
+                    pacer.presented(&p.plan, handover - p.wake, handover, fb.at_ns)
                 } else {
-                    pacer.presented_unobserved(&p.plan, p.submit - p.wake, p.submit)
+                    pacer.presented_unobserved(&p.plan, handover - p.wake, handover)
                 };
                 let shown = (p.plan.target_ns as i64 + outcome.late_ns) as u64;
                 done.push(FrameRecord {
                     index: p.plan.index,
                     wake_ns: p.wake,
-                    submit_ns: p.submit,
+                    submit_ns: handover,
                     commit_ns: p.commit,
+                    gpu_end_ns: gpu.map(|g| g.end_ns),
                     target_ns: p.plan.target_ns,
                     deadline_ns: p.plan.deadline_ns,
                     shown_ns: shown,
@@ -128,7 +141,7 @@ impl FrameLoop {
                     target_refresh: p.plan.target_refresh,
                     shown_refresh: outcome.shown_refresh,
                     cpu_ms: (p.submitted - p.wake) as f64 / 1e6,
-                    gpu_ms: p.gpu_ms,
+                    gpu_ms: gpu.map_or(p.gpu_ms, |g| g.gpu_ms),
                     plane: p.plane,
                     observed,
                 });

@@ -5,6 +5,7 @@ pub mod clock;
 pub mod control;
 pub mod driver;
 pub mod flash;
+pub mod gpu_load;
 pub mod keys;
 pub mod onsets;
 pub mod pacer;

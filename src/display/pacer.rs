@@ -163,6 +163,9 @@ pub struct Pacer {
     seen_exact: bool,
 }
 
+/// Render times kept for the budget (`Pacer::budget_ns`).
+pub const RENDER_HISTORY: usize = 64;
+
 /// On-time frames between two probes of the deadline.
 const PROBE_DEADLINE_EVERY: u32 = 4;
 
@@ -239,8 +242,12 @@ impl Pacer {
         self.period_ns
     }
 
-    /// Budget for rendering: the slowest of the recent frames, ignoring
-    /// one-off stalls (over twice the median), plus the margin.
+    /// Budget for rendering, wake-up to hand-over: the slowest of the last
+    /// `RENDER_HISTORY` frames (about their 98.5th percentile), ignoring
+    /// one-off stalls (over twice the median), plus the margin. A budget
+    /// from fewer frames (Monado keeps a handful) is exceeded by every
+    /// frame slower than those few: where the GPU takes most of the period,
+    /// one frame in eight or so, each a miss.
     pub fn budget_ns(&self) -> f64 {
         let m = median(self.render_ns.iter().map(|&v| v as f64));
         let slowest = self
@@ -250,6 +257,12 @@ impl Pacer {
             .filter(|&v| v <= 2.0 * m)
             .fold(0.0, f64::max);
         slowest + self.margin_ns + self.cfg.safety_ns as f64
+    }
+
+    /// What a frame typically takes, wake-up to hand-over (the median of the
+    /// recent ones): whether a frame started now can still make a refresh.
+    fn expected_ns(&self) -> f64 {
+        median(self.render_ns.iter().map(|&v| v as f64)) + self.cfg.safety_ns as f64
     }
 
     /// Plans the next frame at time `now`. A `probe` frame starts one period
@@ -279,10 +292,11 @@ impl Pacer {
             },
             Some((at, refresh)) => {
                 // The first refresh after the anchor that a frame started now
-                // may still make: by the sure deadline, not the aim (a frame
-                // already behind its aim starts at once rather than give up
-                // a refresh it can still make).
-                let ready = now as f64 + render + sure_lead;
+                // may still make: by the sure deadline, not the aim, and in
+                // its typical time, not the budget (a frame already behind
+                // its aim starts at once rather than give up a refresh it
+                // will likely still make: giving it up is a sure miss).
+                let ready = now as f64 + self.expected_ns() + sure_lead;
                 let mut k = (((ready - at as f64) / self.period_ns).ceil()).max(1.0) as u64;
                 // FIFO shows one frame a refresh: those in flight since the
                 // anchor's frame hold the refreshes before this one. (Counted
@@ -339,7 +353,7 @@ impl Pacer {
 
     fn record_render(&mut self, render_ns: u64) {
         self.render_ns.push_back(render_ns);
-        if self.render_ns.len() > 8 {
+        if self.render_ns.len() > RENDER_HISTORY {
             self.render_ns.pop_front();
         }
     }

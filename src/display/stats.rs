@@ -8,9 +8,14 @@ use serde::Serialize;
 pub struct FrameRecord {
     pub index: u64,
     pub wake_ns: u64,
+    /// Handed over: the later of the commit (vkQueuePresentKHR called) and
+    /// the end of the frame's GPU work.
     pub submit_ns: u64,
     /// When vkQueuePresentKHR returned (FIFO may hold it until a refresh).
     pub commit_ns: u64,
+    /// When the frame's GPU work ended (its last timestamp on this clock),
+    /// where the device could tell.
+    pub gpu_end_ns: Option<u64>,
     pub target_ns: u64,
     /// Handed over after this, the frame surely missed its target.
     pub deadline_ns: u64,

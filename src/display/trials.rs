@@ -486,6 +486,13 @@ impl Schedule {
             .unwrap_or(self.last_scene)
     }
 
+    /// Whether frame `frame` (planned, not yet shown) is a stimulus's onset.
+    pub fn onset_at(&self, frame: u64) -> bool {
+        self.marks
+            .get(&frame)
+            .is_some_and(|m| m.iter().any(|(m, _)| matches!(m, Mark::Onset { .. })))
+    }
+
     /// What frame `frame` showed (its stimulus and trial), if planned.
     pub fn content(&self, frame: u64) -> Option<&FrameContent> {
         self.content.get(&frame)
@@ -535,6 +542,20 @@ impl Schedule {
                     refreshes,
                 } => {
                     self.onset_refresh.insert(s.frame, s.shown_refresh);
+                    // `show N` is N refreshes from the one that first showed
+                    // it: an onset that missed its refresh moves the offset
+                    // along (as Psychtoolbox schedules from the last flip),
+                    // for every frame not yet planned.
+                    if let Some(Activity::Showing {
+                        until_refresh,
+                        onset_frame,
+                        ..
+                    }) = self.activity.as_mut()
+                    {
+                        if *onset_frame == s.frame {
+                            *until_refresh = s.shown_refresh + refreshes as u64;
+                        }
+                    }
                     v["event"] = "onset".into();
                     v["stimulus"] = stimulus.into();
                     v["requested_refreshes"] = refreshes.into();
@@ -689,6 +710,52 @@ mod tests {
         assert_eq!(names, ["trial_start", "onset", "offset"]);
         assert_eq!(ev[2]["refreshes"], 3);
         assert_eq!(ev[2]["trial"], "t1");
+    }
+
+    /// The onset shown a refresh late, as the frames after it were already
+    /// re-planned on the display's phase (targets 1, 2, ... again): the
+    /// offset moves with the onset, so the stimulus is on for its 10
+    /// refreshes by the display's counts, not 9.
+    #[test]
+    fn a_late_onset_moves_its_offset() {
+        let mut s = Schedule::default();
+        s.ready("g", 1, grating());
+        s.push(Command::Show {
+            stimulus: "g".into(),
+            refreshes: 10,
+        });
+        // Frame 0 is planned for refresh 0 and shown at refresh 1; its
+        // display time is known once frame 2 is being planned.
+        let mut shown_at = Vec::new();
+        let mut ev = Vec::new();
+        for f in 0..16u64 {
+            let target = if f == 0 { 0 } else { f + 1 };
+            let c = s.frame(f, target, f * 25_000_000);
+            shown_at.push((target, !c.blank));
+            if f >= 2 {
+                let (fr, refresh) = (f - 2, shown_at[(f - 2) as usize].0.max(1));
+                ev.extend(s.shown(&Shown {
+                    frame: fr,
+                    shown_refresh: refresh,
+                    target_refresh: fr,
+                    onset_ns: 0,
+                    intended_onset_ns: 0,
+                    missed: (fr == 0) as u32,
+                }));
+            }
+        }
+        let on: Vec<u64> = shown_at
+            .iter()
+            .filter(|x| x.1)
+            .map(|x| x.0.max(1))
+            .collect();
+        assert_eq!(
+            on,
+            (1..=10).collect::<Vec<_>>(),
+            "refreshes showing the stimulus"
+        );
+        let offset = ev.iter().find(|e| e["event"] == "offset").unwrap();
+        assert_eq!(offset["refreshes"], 10, "{offset}");
     }
 
     #[test]

@@ -3,16 +3,18 @@
 //! swapchains.
 
 use super::clock::Clock;
-use super::driver::{Presenter, Shown};
+use super::driver::{GpuDone, Presenter, Shown};
 use super::pacer::FramePlan;
 use super::presentation_time::{FrameFeedback, PresentationFeedback};
+use crate::gpu::device_clock::{monotonic_now_ns, DeviceClock};
 use crate::gpu::surface::Surface;
 use crate::gpu::swapchain::{Acquired, Swapchain};
 use crate::gpu::Device;
 use crate::passes::SwapTarget;
+use crate::render::renderer::FrameTimes;
 use crate::render::renderer::{FrameStart, FrameWork, Onscreen, Renderer};
 use anyhow::{Context, Result};
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, VecDeque};
 use std::sync::Arc;
 use winit::application::ApplicationHandler;
 use winit::dpi::PhysicalSize;
@@ -138,11 +140,13 @@ pub struct WindowPresenter<'a> {
     prepared: Option<FrameStart>,
     /// GPU ms of the latest frame known to have finished.
     last_gpu_ms: f64,
-    /// When the GPU is expected to be done with every frame submitted so
-    /// far (one queue: a frame's work starts after the one before it).
-    gpu_busy_until_ns: u64,
-    /// How long after the last `render` returned its frame is expected ready.
-    pending_ns: u64,
+    /// Frames of the loop submitted and not yet asked after: (plan index,
+    /// slot, ring frame).
+    submitted: VecDeque<(u64, usize, u64)>,
+    /// Frames whose slot came round again before they were asked after.
+    done: BTreeMap<u64, GpuDone>,
+    /// The device's timestamps on CLOCK_MONOTONIC.
+    gpu_clock: DeviceClock,
     last_presented: Option<u64>,
     pub size: [u32; 2],
     pub recreated: u32,
@@ -155,6 +159,10 @@ pub struct WindowPresenter<'a> {
     /// deadline, not added to a render time that varies, so the number of
     /// refreshes missed is what was asked for.)
     pub late_by_refreshes: BTreeMap<u64, u32>,
+    /// Onsets (1 the first of the run) to hand over this many refreshes
+    /// late, as `late_by_refreshes` (`--inject-stall onset:K:Np`).
+    pub late_onsets: BTreeMap<u64, u32>,
+    onsets: u64,
     /// The period the pacer estimates, for `late_by_refreshes`.
     pub period_ns: f64,
     /// `--pattern flash:K`: which frames light the patch (the renderer has it).
@@ -182,8 +190,9 @@ impl<'a> WindowPresenter<'a> {
             acquired: None,
             prepared: None,
             last_gpu_ms: 0.0,
-            gpu_busy_until_ns: 0,
-            pending_ns: 0,
+            submitted: VecDeque::new(),
+            done: BTreeMap::new(),
+            gpu_clock: DeviceClock::new(&device)?,
             last_presented: None,
             size,
             recreated: 0,
@@ -191,6 +200,8 @@ impl<'a> WindowPresenter<'a> {
             start_ns: clock.now_ns(),
             stalls: BTreeMap::new(),
             late_by_refreshes: BTreeMap::new(),
+            late_onsets: BTreeMap::new(),
+            onsets: 0,
             period_ns: 0.0,
             flash: None,
             schedule: None,
@@ -391,6 +402,26 @@ impl<'a> WindowPresenter<'a> {
         Ok((samples, self.clock.now_ns() - start))
     }
 
+    /// `--gpu-load PCT`: a busy pass makes every frame's GPU time about
+    /// `pct` % of `period_ns`. The frame's own time is measured first: the
+    /// median of 10 offscreen frames (after 2 that compile shaders) plus the
+    /// blit of the last frame shown (the sync test's frames are blit only);
+    /// the pass spins for the rest. Before the frame loop.
+    pub fn set_gpu_load(&mut self, pct: f64, period_ns: f64) -> Result<super::gpu_load::GpuLoad> {
+        anyhow::ensure!(
+            self.prepared.is_none(),
+            "--gpu-load: set before the frame loop"
+        );
+        self.renderer.set_gpu_load(0.0)?;
+        let mut ms = Vec::new();
+        for _ in 0..12 {
+            ms.push(self.renderer.frame_for(None, Some(0.0))?.frame_ms);
+        }
+        let load = super::gpu_load::GpuLoad::new(pct, period_ns, &ms[2..], self.last_gpu_ms);
+        self.renderer.set_gpu_load(load.spin_ms * 1e6)?;
+        Ok(load)
+    }
+
     /// Records and submits frame `frame` (its passes unless `work` is None)
     /// with the copy into the acquired image, in one submission; no wait.
     fn submit(&mut self, frame: &FrameStart, work: Option<FrameWork>) -> Result<()> {
@@ -413,12 +444,29 @@ impl<'a> WindowPresenter<'a> {
             return Ok(());
         }
         let frame = self.renderer.begin()?;
-        if let Some(t) = frame.finished {
-            self.last_gpu_ms = t.gpu_ms;
+        if let Some((ring_frame, t)) = frame.finished {
+            self.last_gpu_ms = t.frame_ms;
+            if let Some(pos) = self.submitted.iter().position(|s| s.2 == ring_frame) {
+                let (index, _, _) = self.submitted.remove(pos).unwrap();
+                if let Some(done) = self.gpu_done_of(&t) {
+                    self.done.insert(index, done);
+                }
+            }
         }
         self.acquire(&frame)?;
         self.prepared = Some(frame);
         Ok(())
+    }
+
+    /// When a frame with GPU times `t` ended, on the pacer's clock.
+    fn gpu_done_of(&self, t: &FrameTimes) -> Option<GpuDone> {
+        let mono = self.gpu_clock.monotonic_ns(t.end_ticks?);
+        // CLOCK_MONOTONIC to the pacer's clock (both monotonic), sampled now.
+        let offset = self.clock.now_ns() as i128 - monotonic_now_ns() as i128;
+        Some(GpuDone {
+            end_ns: (mono as i128 + offset).max(0) as u64,
+            gpu_ms: t.frame_ms,
+        })
     }
 
     /// Acquires the next image for `frame`, signalling its slot's semaphore.
@@ -454,6 +502,12 @@ impl Presenter for WindowPresenter<'_> {
         let mut work = work;
         if let Some(s) = self.schedule.as_mut() {
             let c = s.frame(plan.index, plan.target_refresh, self.clock.now_ns());
+            if s.onset_at(plan.index) {
+                self.onsets += 1;
+                if let Some(&n) = self.late_onsets.get(&self.onsets) {
+                    self.late_by_refreshes.insert(plan.index, n);
+                }
+            }
             work.blank = c.blank;
             work.scene = c.scene;
             // Into this slot's object buffer as it is recorded (`submit`).
@@ -464,8 +518,16 @@ impl Presenter for WindowPresenter<'_> {
         // The copy into the swapchain image is part of the frame's own
         // submission: only vkQueuePresentKHR is left for `present`.
         self.submit(&frame, Some(work))?;
-        let now = self.clock.now_ns();
-        self.gpu_busy_until_ns = now.max(self.gpu_busy_until_ns) + (self.last_gpu_ms * 1e6) as u64;
+        self.submitted
+            .push_back((plan.index, frame.slot, frame.frame));
+        // Frames never asked after (a run that ended, a recreated swapchain) are forgotten.
+        while self.submitted.len() > 16 {
+            self.submitted.pop_front();
+        }
+        while self.done.len() > 16 {
+            self.done.pop_first();
+        }
+        self.gpu_clock.refresh()?;
         if let Some(ms) = self.stalls.get(&plan.index) {
             std::thread::sleep(std::time::Duration::from_secs_f64(ms / 1e3));
         }
@@ -473,14 +535,19 @@ impl Presenter for WindowPresenter<'_> {
             let until = plan.deadline_ns as f64 + (n as f64 - 0.5) * self.period_ns;
             self.clock.sleep_until_ns(until as u64);
         }
-        self.pending_ns = self.gpu_busy_until_ns.saturating_sub(self.clock.now_ns());
         Ok(self.last_gpu_ms)
     }
 
-    fn gpu_pending_ns(&self) -> u64 {
-        // The frame just submitted runs on after `render` returns, behind
-        // the frames before it, each about as long as the last that finished.
-        self.pending_ns
+    fn gpu_done(&mut self, index: u64) -> Option<GpuDone> {
+        if let Some(d) = self.done.remove(&index) {
+            return Some(d);
+        }
+        let pos = self.submitted.iter().position(|s| s.0 == index)?;
+        let (_, slot, ring_frame) = self.submitted[pos];
+        // A query the GPU has not reached yet, or that failed, is not known.
+        let times = self.renderer.try_frame_times(slot, ring_frame).ok()??;
+        self.submitted.remove(pos);
+        self.gpu_done_of(&times)
     }
 
     fn present(&mut self, plan: &FramePlan) -> Result<Vec<Shown>> {

@@ -24,6 +24,9 @@ pub struct EnabledFeatures {
     pub dynamic_rendering: bool,
     pub synchronization2: bool,
     pub maintenance4: bool,
+    /// VK_EXT_calibrated_timestamps with CLOCK_MONOTONIC among its domains:
+    /// each frame's GPU end on the pacer's clock (`gpu::device_clock`).
+    pub calibrated_timestamps: bool,
 }
 
 pub struct Device {
@@ -79,6 +82,8 @@ impl Device {
             synchronization2: is_1_3 && sup13.synchronization2 == vk::TRUE,
             // glslang targeting Vulkan 1.3 emits LocalSizeId, which needs maintenance4.
             maintenance4: is_1_3 && sup13.maintenance4 == vk::TRUE,
+            calibrated_timestamps: info.has_calibrated_timestamps
+                && super::device_clock::has_monotonic_domain(instance, physical.raw),
         };
         if !features.multiview {
             bail!("{} does not support multiview", info.name);
@@ -97,7 +102,12 @@ impl Device {
                 );
             }
         }
-        let ext_ptrs: Vec<*const i8> = config.extensions.iter().map(|e| e.as_ptr()).collect();
+        // Optional extensions, enabled where offered: nothing requires them.
+        let mut extensions = config.extensions.clone();
+        if features.calibrated_timestamps {
+            extensions.push(ash::ext::calibrated_timestamps::NAME);
+        }
+        let ext_ptrs: Vec<*const i8> = extensions.iter().map(|e| e.as_ptr()).collect();
 
         let priorities = [1.0f32];
         let queue_infos = [vk::DeviceQueueCreateInfo::default()

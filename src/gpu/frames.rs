@@ -8,8 +8,13 @@ use anyhow::{Context, Result};
 use ash::vk;
 use std::sync::Arc;
 
-/// Timed spans per frame (scene, filter, present, copy, blit, with room).
-const TIMERS_PER_FRAME: u32 = 8;
+/// Timed spans per frame (the whole frame; scene, filter, present, copy,
+/// blit, load, with room).
+const TIMERS_PER_FRAME: u32 = 12;
+
+/// The span from a frame's first command to its last: its GPU time, and the
+/// moment its work ended (`PassTiming::end_ticks`).
+pub const FRAME_SPAN: &str = "frame";
 
 pub struct FrameSlot {
     pool: vk::CommandPool,
@@ -151,6 +156,7 @@ impl FrameRing {
         self.frames += 1;
         slot.frame = self.frames;
         slot.profiler.begin_frame(slot.cmd);
+        slot.profiler.begin(slot.cmd, FRAME_SPAN)?;
         Ok((i, had))
     }
 
@@ -170,6 +176,8 @@ impl FrameRing {
     ) -> Result<()> {
         let slot = &mut self.slots[i];
         let d = &slot.device.raw;
+        // The last command: every pass's timestamps are before it.
+        slot.profiler.end(slot.cmd)?;
         unsafe { d.end_command_buffer(slot.cmd) }.context("vkEndCommandBuffer(frame)")?;
         let waits: Vec<vk::SemaphoreSubmitInfo> = acquired
             .map(|stage| {
@@ -208,6 +216,24 @@ impl FrameRing {
         let slot = &mut self.slots[i];
         slot.wait()?;
         slot.profiler.results()
+    }
+
+    /// Slot `i`'s timings if it still holds ring frame `frame` and the GPU
+    /// has finished it, without waiting; None otherwise.
+    pub fn try_timings(
+        &mut self,
+        i: usize,
+        frame: u64,
+    ) -> Result<Option<Vec<super::profiler::PassTiming>>> {
+        match self.slots.get(i) {
+            Some(slot) if slot.frame == frame => slot.profiler.try_results(),
+            _ => Ok(None),
+        }
+    }
+
+    /// The ring frame slot `i` holds (numbered from 1 by `begin`).
+    pub fn frame_in(&self, i: usize) -> u64 {
+        self.slots[i].frame
     }
 
     /// Waits for every frame in flight.

@@ -7,6 +7,7 @@ pub mod buffer;
 pub mod context;
 pub mod descriptor;
 pub mod device;
+pub mod device_clock;
 pub mod frames;
 pub mod image;
 pub mod instance;

@@ -15,6 +15,9 @@ use super::device::Device;
 pub struct PassTiming {
     pub name: String,
     pub ms: f64,
+    /// The device's clock when the pass ended (ticks, within the valid
+    /// bits): mapped to the CPU's clock by `gpu::device_clock`.
+    pub end_ticks: u64,
 }
 
 pub struct Profiler {
@@ -114,19 +117,33 @@ impl Profiler {
 
     /// Waits for the frame's queries and returns each pass in milliseconds.
     pub fn results(&self) -> Result<Vec<PassTiming>> {
+        Ok(self.read(true)?.unwrap_or_default())
+    }
+
+    /// The frame's passes if its queries are all written, without waiting
+    /// (None while the GPU is still on the frame).
+    pub fn try_results(&self) -> Result<Option<Vec<PassTiming>>> {
+        self.read(false)
+    }
+
+    fn read(&self, wait: bool) -> Result<Option<Vec<PassTiming>>> {
         if self.next_query == 0 {
-            return Ok(Vec::new());
+            return Ok(Some(Vec::new()));
         }
         let mut ticks = vec![0u64; self.next_query as usize];
-        unsafe {
-            self.device.raw.get_query_pool_results(
-                self.pool,
-                0,
-                &mut ticks,
-                vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
-            )
+        let flags = match wait {
+            true => vk::QueryResultFlags::TYPE_64 | vk::QueryResultFlags::WAIT,
+            false => vk::QueryResultFlags::TYPE_64,
+        };
+        match unsafe {
+            self.device
+                .raw
+                .get_query_pool_results(self.pool, 0, &mut ticks, flags)
+        } {
+            Ok(()) => {}
+            Err(vk::Result::NOT_READY) if !wait => return Ok(None),
+            Err(e) => return Err(e).context("vkGetQueryPoolResults(timestamps)"),
         }
-        .context("vkGetQueryPoolResults(timestamps)")?;
         self.scopes
             .iter()
             .map(|(name, begin, end)| {
@@ -138,9 +155,11 @@ impl Profiler {
                 Ok(PassTiming {
                     name: name.clone(),
                     ms: delta as f64 * self.ms_per_tick,
+                    end_ticks: t1,
                 })
             })
-            .collect()
+            .collect::<Result<Vec<_>>>()
+            .map(Some)
     }
 }
 

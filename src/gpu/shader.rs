@@ -33,6 +33,7 @@ pub static SHADER_SOURCES: &[(&str, &str)] = shader_sources![
     "present.vert",
     "present.frag",
     "pupil_accumulate.comp",
+    "busy.comp",
 ];
 
 /// Embedded source of `shaders/<name>`.

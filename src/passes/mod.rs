@@ -8,6 +8,7 @@ pub mod copy_pass;
 pub mod filter_params;
 pub mod filter_pass;
 pub mod flash_pass;
+pub mod load_pass;
 pub mod present_pass;
 pub mod pupil_pass;
 pub mod scene_background;

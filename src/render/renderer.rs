@@ -90,6 +90,13 @@ pub struct FrameTimes {
     pub copy_ms: f64,
     pub gpu_ms: f64,
     pub cpu_ms: f64,
+    /// The `--gpu-load` busy pass.
+    pub load_ms: f64,
+    /// The whole frame on the GPU, first command to last (blit and barriers included).
+    pub frame_ms: f64,
+    /// The device's clock at the frame's last command (`gpu::device_clock`).
+    #[serde(skip)]
+    pub end_ticks: Option<u64>,
 }
 
 impl FrameTimes {
@@ -102,6 +109,11 @@ impl FrameTimes {
                 "filter" => t.filter_ms = p.ms,
                 "present" => t.present_ms = p.ms,
                 "copy" => t.copy_ms = p.ms,
+                "load" => t.load_ms = p.ms,
+                crate::gpu::frames::FRAME_SPAN => {
+                    t.frame_ms = p.ms;
+                    t.end_ticks = Some(p.end_ticks);
+                }
                 _ => {}
             }
         }
@@ -131,10 +143,13 @@ pub struct FrameWork {
 #[derive(Clone, Copy, Debug)]
 pub struct FrameStart {
     pub slot: usize,
+    /// The ring's number for the frame (`try_frame_times`).
+    pub frame: u64,
     /// The semaphore a swapchain acquire for this frame must signal.
     pub acquire: vk::Semaphore,
-    /// GPU times of the frame this slot held before (N frames back), now finished.
-    pub finished: Option<FrameTimes>,
+    /// The ring number and GPU times of the frame this slot held before (N
+    /// frames back), now finished.
+    pub finished: Option<(u64, FrameTimes)>,
 }
 
 /// Where a submitted frame goes: the acquired image, and the semaphore its
@@ -187,6 +202,8 @@ pub struct Renderer {
     copy: Option<CopyPass>,
     blit: BlitPass,
     flash: Option<FlashPass>,
+    /// The `--gpu-load` busy pass, once asked for.
+    load: Option<crate::passes::load_pass::LoadPass>,
     recorder: Recorder,
     ring: FrameRing,
     colour: Arc<Image>,
@@ -341,6 +358,7 @@ impl Renderer {
             copy,
             blit: BlitPass::new(device, &display),
             flash: None,
+            load: None,
             recorder,
             ring: FrameRing::new(device, in_flight)?,
             colour,
@@ -385,8 +403,9 @@ impl Renderer {
         let (slot, finished) = self.ring.begin()?;
         Ok(FrameStart {
             slot,
+            frame: self.ring.frame_in(slot),
             acquire: self.ring.slot(slot).acquire,
-            finished: finished.map(|f| FrameTimes::from_timings(&f.timings)),
+            finished: finished.map(|f| (f.frame, FrameTimes::from_timings(&f.timings))),
         })
     }
 
@@ -419,6 +438,9 @@ impl Renderer {
         let scene = scene.map(|s| &*s);
         let mut steps: Vec<Step<'_>> = Vec::new();
         if let Some(w) = work {
+            if let Some(l) = &self.load {
+                steps.extend(l.steps());
+            }
             if let Some(scene) = scene {
                 steps.extend(scene.steps(slot));
             }
@@ -462,6 +484,16 @@ impl Renderer {
             acquired.then_some(vk::PipelineStageFlags2::ALL_COMMANDS),
             None,
         )
+    }
+
+    /// The GPU times of ring frame `frame` in slot `slot` (a `FrameStart`'s),
+    /// if the GPU has finished it and the slot has not been taken again;
+    /// never waits.
+    pub fn try_frame_times(&mut self, slot: usize, frame: u64) -> Result<Option<FrameTimes>> {
+        Ok(self
+            .ring
+            .try_timings(slot, frame)?
+            .map(|t| FrameTimes::from_timings(&t)))
     }
 
     /// Waits for every frame in flight (before a swapchain goes, or a readback).
@@ -574,6 +606,23 @@ impl Renderer {
     pub fn add_scene(&mut self, pass: ScenePass) -> usize {
         self.more_scenes.push(pass);
         self.more_scenes.len()
+    }
+
+    /// Every frame that renders keeps the GPU busy for about `ns` more
+    /// (`--gpu-load`, src/passes/load_pass.rs).
+    pub fn set_gpu_load(&mut self, ns: f64) -> Result<()> {
+        if self.load.is_none() {
+            self.load = Some(crate::passes::load_pass::LoadPass::new(&self.device)?);
+        }
+        if let Some(l) = self.load.as_mut() {
+            l.set_spin_ns(ns);
+        }
+        Ok(())
+    }
+
+    /// The busy pass's spin per frame (ns), if any.
+    pub fn gpu_load_ns(&self) -> Option<f64> {
+        self.load.as_ref().map(|l| l.spin_ns())
     }
 
     /// A patch of the display image (monitor pixels) written white or black
