@@ -156,8 +156,14 @@ fn shown_intervals(s: &serde_json::Value) -> Vec<f64> {
 /// compositor's own period is what FIFO gives a client that hands over
 /// frames as fast as it takes them (`--unpaced`); the paced run, which
 /// starts each frame as late as it may, must keep that cadence (median
-/// interval within 2 %), and its period estimate must agree too. The output
-/// is the calibration's monitor size, so the window is that size.
+/// interval within 2 %: the median moves only if over half the intervals
+/// are late), and its period estimate must agree too. The output is the
+/// calibration's monitor size, so the window is that size. Both runs at a
+/// set GPU load of 60 % of the refresh (`--gpu-load`): the flat pattern's
+/// frame alone (present pass and blit) is about a fifth of the refresh
+/// here and would be some three fifths on a machine three times slower, so
+/// the load is the same on either, and 40 % of the period is left that
+/// a paced frame can start later by.
 #[test]
 fn paced_cadence_matches_the_compositor() {
     let w = Weston::start_sized("cadence", [320, 200]);
@@ -169,6 +175,10 @@ fn paced_cadence_matches_the_compositor() {
             "--calibration",
             &laptop(),
             "--unpaced",
+            "--pattern",
+            "flat:128",
+            "--gpu-load",
+            "60",
             "--frames",
             "150",
             "--stats",
@@ -181,6 +191,10 @@ fn paced_cadence_matches_the_compositor() {
             "--skip-sync-test",
             "--calibration",
             &laptop(),
+            "--pattern",
+            "flat:128",
+            "--gpu-load",
+            "60",
             "--frames",
             "200",
             "--stats",
@@ -227,6 +241,59 @@ fn paced_cadence_matches_the_compositor() {
     std::fs::remove_file(&paced).ok();
 }
 
+/// Where the GPU takes 85 % of the refresh (`--gpu-load`; a machine whose
+/// tiny frame alone takes more is at its own share, which the run's
+/// statistics give), the paced loop keeps the refreshes FIFO alone keeps:
+/// it misses at most 1 % of frames more than an unpaced run of the same
+/// frames (the benchmark's goal is 0.5 %, over 1000 frames of a quiet
+/// machine: tools/bench-pacing; 280 frames of a timed test see one or two
+/// hitches of the compositor's own either way). The first 20 frames learn
+/// the compositor's deadline and are left out of both counts.
+#[test]
+fn paced_keeps_what_fifo_keeps_at_85_percent_load() {
+    let w = Weston::start_sized("load", [320, 200]);
+    let cal = laptop();
+    let run = |mode: &[&str], name: &str| {
+        let path = temp(name);
+        let mut args = vec![
+            "--skip-sync-test",
+            "--calibration",
+            &cal,
+            "--gpu-load",
+            "85",
+            "--frames",
+            "300",
+            "--stats",
+            path.to_str().unwrap(),
+        ];
+        args.extend(mode);
+        let s = stats(&w.run(&args), &path);
+        std::fs::remove_file(&path).ok();
+        s
+    };
+    let paced = run(&[], "load-paced");
+    let fifo = run(&["--unpaced"], "load-fifo");
+    let missed = |s: &serde_json::Value| per_frame(s, "missed")[20..].iter().sum::<f64>();
+    let share = |s: &serde_json::Value| {
+        median(per_frame(s, "gpu_ms")[20..].to_vec()) / s["refresh_period_ms"].as_f64().unwrap()
+    };
+    eprintln!(
+        "GPU share {:.2} paced, {:.2} unpaced; missed {} paced, {} unpaced (of 280)",
+        share(&paced),
+        share(&fifo),
+        missed(&paced),
+        missed(&fifo)
+    );
+    // The load took: the frames really kept the GPU busy for most of the period.
+    assert!(share(&paced) > 0.7, "GPU share {}", share(&paced));
+    assert!(
+        missed(&paced) <= missed(&fifo) + 0.01 * 280.0,
+        "paced missed {}, unpaced {}",
+        missed(&paced),
+        missed(&fifo)
+    );
+}
+
 /// Stalls injected into rendering are counted exactly: frames held until
 /// they miss 2 and 3 refreshes (`--inject-stall F:Np`: N - 1/2 periods past
 /// their deadline, whatever their render time) are counted as handed over 2
@@ -249,6 +316,8 @@ fn injected_stalls_are_counted_exactly() {
                 "--skip-sync-test",
                 "--calibration",
                 &laptop(),
+                "--gpu-load",
+                "70",
                 "--frames",
                 "200",
                 "--inject-stall",
@@ -976,6 +1045,60 @@ fn twenty_trials_under_weston() {
     }
     for p in [&path, &onsets, &keys] {
         std::fs::remove_file(p).ok();
+    }
+}
+
+/// `show N` is N refreshes from the one that first showed the stimulus:
+/// the first onset held a refresh past its deadline (`--inject-stall
+/// onset:1:1p`) is shown late, and its offset moves with it, so the display
+/// counts 10 refreshes between onset and offset (11 only if the offset frame
+/// itself came late, which its event says; never 9, what keeping the
+/// offset's planned refresh gave). The second show, not held, is on for 10
+/// too when both its edges are on time. At a set GPU load of 70 %.
+#[test]
+fn a_late_onset_keeps_its_refreshes() {
+    let w = Weston::start_sized("late-onset", [320, 200]);
+    let script =
+        "{\"cmd\":\"load\",\"stimulus\":\"g\",\"scene\":\"builtin:grating?cpd=4&diopters=2.2\"}\n\
+                  {\"cmd\":\"blank\",\"refreshes\":30}\n\
+                  {\"cmd\":\"show\",\"stimulus\":\"g\",\"refreshes\":10}\n\
+                  {\"cmd\":\"blank\",\"refreshes\":6}\n\
+                  {\"cmd\":\"show\",\"stimulus\":\"g\",\"refreshes\":10}\n\
+                  {\"cmd\":\"blank\",\"refreshes\":6}\n\
+                  {\"cmd\":\"quit\"}\n";
+    let (o, ev) = control_session(
+        &w,
+        &[
+            "--skip-sync-test",
+            "--calibration",
+            &laptop(),
+            "--gpu-load",
+            "70",
+            "--inject-stall",
+            "onset:1:1p",
+        ],
+        script,
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let of = |kind: &str| -> Vec<&serde_json::Value> {
+        ev.iter().filter(|e| e["event"] == kind).collect()
+    };
+    let (on, off) = (of("onset"), of("offset"));
+    assert_eq!((on.len(), off.len()), (2, 2), "{ev:?}");
+    let refresh = |e: &serde_json::Value, key: &str| e[key].as_u64().unwrap();
+    // The held onset missed its refresh, by the compositor's count.
+    assert!(
+        refresh(on[0], "refresh") > refresh(on[0], "target_refresh"),
+        "{}",
+        on[0]
+    );
+    for (a, b) in on.iter().zip(&off) {
+        let shown = refresh(b, "refreshes");
+        assert_eq!(shown, refresh(b, "refresh") - refresh(a, "refresh"));
+        assert!(shown >= 10, "shortened: {a} {b}");
+        if b["missed"] == 0 {
+            assert_eq!(shown, 10, "{a} {b}");
+        }
     }
 }
 
