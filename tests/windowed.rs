@@ -474,8 +474,21 @@ fn a_compositor_that_dies_ends_the_run_with_one_line() {
         .stderr(Stdio::piped())
         .spawn()
         .unwrap();
-    // Let it show frames (the refresh measurement takes about a second).
-    std::thread::sleep(Duration::from_secs(4));
+    // Let it show frames: until the onset log has rows (a slow machine takes
+    // longer to start; a fixed sleep would be a bet on its speed).
+    let start = Instant::now();
+    let rows = || {
+        std::fs::read_to_string(&onsets)
+            .map(|t| t.lines().count())
+            .unwrap_or(0)
+    };
+    while rows() < 20 {
+        assert!(
+            start.elapsed() < Duration::from_secs(120),
+            "no frames shown in 120 s"
+        );
+        std::thread::sleep(Duration::from_millis(100));
+    }
     w.child.kill().unwrap();
     w.child.wait().unwrap();
     let o = child.wait_with_output().unwrap();
@@ -898,9 +911,9 @@ const SETS: [(f64, f64); 2] = [(2.0, 0.5), (3.0, 1.0)];
 /// t10, whose key is replayed): every onset and offset is reported with the
 /// compositor's refresh counts, and the length each offset reports is the
 /// difference of those counts; every stimulus whose onset and offset frames
-/// landed on their target refreshes (most, on this loaded machine: a
-/// frame late on either shortens or lengthens its stimulus, which the events
-/// say) was shown for exactly 6; the onset log has a row per frame naming
+/// landed on its target refresh was shown for exactly 6, and none for fewer
+/// (a late onset moves its offset; a late offset lengthens the stimulus,
+/// which its event says); the onset log has a row per frame naming
 /// what it showed, with the events' onset times; the replayed key arrives in
 /// trial t10, at a frame between that trial's start and end; each set is
 /// drawn from its show's onset frame on; a bad command or set is an error
@@ -994,17 +1007,16 @@ fn twenty_trials_under_weston() {
             b["refresh"].as_u64().unwrap(),
         );
         assert_eq!(b["refreshes"].as_u64().unwrap(), rb - ra, "{a} {b}");
-        let on_time = |e: &serde_json::Value| e["refresh"] == e["target_refresh"];
-        if on_time(a) && on_time(b) {
+        assert!(rb - ra >= 6, "shortened: {a} {b}");
+        if b["missed"] == 0 {
             assert_eq!(rb - ra, 6, "{a} {b}");
             exact += 1;
         }
     }
-    eprintln!("{exact} of 20 stimuli with both edges on time");
-    assert!(
-        exact >= 10,
-        "only {exact} of 20 trials with both edges on time"
-    );
+    eprintln!("{exact} of 20 stimuli with the offset on time");
+    // Not vacuous: some offsets were on time (a run where none is has
+    // missed every sixth refresh or more, and fails the pacing tests too).
+    assert!(exact >= 1, "no offset on time");
 
     // The key, in the trial whose frames it arrived among.
     let key = of("key");

@@ -715,7 +715,8 @@ pub fn run(a: &RunArgs) -> Result<()> {
             json["measured_refresh_ms"] = measured.map(|p| p / 1e6).into();
             json["swapchains"] = presenter.recreated.into();
             json["sync_test"] = serde_json::to_value(&sync_result)?;
-            json["gpu_load"] = serde_json::to_value(gpu_load)?;
+            // As retuned from the run's frames (the start's figures in the warning).
+            json["gpu_load"] = serde_json::to_value(presenter.gpu_load().or(gpu_load))?;
             json["frames_in_flight"] = a.frames_in_flight.into();
             json["paced"] = (!a.unpaced).into();
             // The per-frame times are on a clock whose 0 is here on CLOCK_MONOTONIC.

@@ -1,5 +1,9 @@
-//! `dioptra run --gpu-load PCT`: how long the busy pass spins so that a
+//! `dioptra run --gpu-load PCT`: how long the busy pass runs so that a
 //! frame's GPU time is PCT % of the refresh (the pass: src/passes/load_pass.rs).
+//! Set from offscreen frames before the run, then retuned every
+//! `RETUNE_EVERY` frames from the frames' own GPU time less the pass's, so
+//! that the median frame keeps to the share while each frame keeps its own
+//! variation (a pass retuned every frame would flatten it).
 
 use crate::stats::median;
 
@@ -15,7 +19,12 @@ pub struct GpuLoad {
     pub blit_ms: f64,
     /// Added by the busy pass each frame (0 where the frame alone is over the share).
     pub spin_ms: f64,
+    /// Times the spin was retuned from the run's own frames.
+    pub retuned: u32,
 }
+
+/// Frames between two retunings of the spin.
+pub const RETUNE_EVERY: usize = 32;
 
 impl GpuLoad {
     /// From offscreen frame times `frames_ms` (ms) and a blit-only frame's `blit_ms`.
@@ -29,7 +38,20 @@ impl GpuLoad {
             base_ms,
             blit_ms,
             spin_ms,
+            retuned: 0,
         }
+    }
+
+    /// The spin from the run's frames: `natural_ms`, each frame's GPU time
+    /// less its busy pass (the frame as it would be without the load).
+    pub fn retune(&mut self, natural_ms: &[f64]) {
+        if natural_ms.is_empty() {
+            return;
+        }
+        self.base_ms = median(natural_ms.iter().copied());
+        self.blit_ms = 0.0;
+        self.spin_ms = (self.share_pct / 100.0 * self.period_ms - self.base_ms).max(0.0);
+        self.retuned += 1;
     }
 
     /// The share a frame takes without the pass, where it is over the one asked for (%).
@@ -64,6 +86,18 @@ mod tests {
         let l = GpuLoad::new(10.0, 25e6, &[6.0], 0.5);
         assert_eq!(l.spin_ms, 0.0);
         assert!((l.over().unwrap() - 26.0).abs() < 1e-9);
+    }
+
+    #[test]
+    fn retuning_follows_the_frames_own_time() {
+        let mut l = GpuLoad::new(80.0, 25e6, &[5.0], 0.0);
+        assert!((l.spin_ms - 15.0).abs() < 1e-9);
+        // The frames ran slower on screen than offscreen: less spin.
+        l.retune(&[7.0, 8.0, 9.0]);
+        assert!((l.spin_ms - 12.0).abs() < 1e-9, "{l:?}");
+        assert_eq!(l.retuned, 1);
+        l.retune(&[]);
+        assert_eq!(l.retuned, 1, "nothing to retune from");
     }
 
     #[test]

@@ -1,5 +1,7 @@
 //! Frame pacing: predict each frame's target refresh, start rendering as late
-//! as the measured render time allows, and detect missed refreshes.
+//! as the measured render time allows, and detect missed refreshes. Render
+//! times run from wake-up to hand-over, the later of the commit and the end
+//! of the frame's GPU work as its own timestamp gives it (docs/pacing.md).
 //!
 //! After Monado's pacer (docs/pacing.md): the next present is predicted
 //! from the last observed one plus whole refresh periods; a frame that lands

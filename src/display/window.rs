@@ -147,6 +147,9 @@ pub struct WindowPresenter<'a> {
     done: BTreeMap<u64, GpuDone>,
     /// The device's timestamps on CLOCK_MONOTONIC.
     gpu_clock: DeviceClock,
+    /// `--gpu-load`, and the frames' own GPU times since it was last retuned.
+    gpu_load: Option<super::gpu_load::GpuLoad>,
+    natural_ms: Vec<f64>,
     last_presented: Option<u64>,
     pub size: [u32; 2],
     pub recreated: u32,
@@ -193,6 +196,8 @@ impl<'a> WindowPresenter<'a> {
             submitted: VecDeque::new(),
             done: BTreeMap::new(),
             gpu_clock: DeviceClock::new(&device)?,
+            gpu_load: None,
+            natural_ms: Vec::new(),
             last_presented: None,
             size,
             recreated: 0,
@@ -419,7 +424,29 @@ impl<'a> WindowPresenter<'a> {
         }
         let load = super::gpu_load::GpuLoad::new(pct, period_ns, &ms[2..], self.last_gpu_ms);
         self.renderer.set_gpu_load(load.spin_ms * 1e6)?;
+        self.gpu_load = Some(load);
         Ok(load)
+    }
+
+    /// The `--gpu-load` as it stands (retuned from the run's frames).
+    pub fn gpu_load(&self) -> Option<super::gpu_load::GpuLoad> {
+        self.gpu_load
+    }
+
+    /// A frame of the loop finished with times `t`: under `--gpu-load`,
+    /// every `RETUNE_EVERY` frames the spin is set again from them.
+    fn retune_load(&mut self, t: &FrameTimes) -> Result<()> {
+        let Some(load) = self.gpu_load.as_mut() else {
+            return Ok(());
+        };
+        self.natural_ms.push(t.frame_ms - t.load_ms);
+        if self.natural_ms.len() >= super::gpu_load::RETUNE_EVERY {
+            load.retune(&self.natural_ms);
+            self.natural_ms.clear();
+            let spin = load.spin_ms;
+            self.renderer.set_gpu_load(spin * 1e6)?;
+        }
+        Ok(())
     }
 
     /// Records and submits frame `frame` (its passes unless `work` is None)
@@ -451,6 +478,7 @@ impl<'a> WindowPresenter<'a> {
                 if let Some(done) = self.gpu_done_of(&t) {
                     self.done.insert(index, done);
                 }
+                self.retune_load(&t)?;
             }
         }
         self.acquire(&frame)?;
@@ -547,6 +575,8 @@ impl Presenter for WindowPresenter<'_> {
         // A query the GPU has not reached yet, or that failed, is not known.
         let times = self.renderer.try_frame_times(slot, ring_frame).ok()??;
         self.submitted.remove(pos);
+        // Retuning cannot fail once the pass exists (it was made at start).
+        let _ = self.retune_load(&times);
         self.gpu_done_of(&times)
     }
 
