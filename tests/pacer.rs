@@ -254,46 +254,63 @@ struct SimCompositor<'a> {
     reported: usize,
 }
 
-impl SimCompositor<'_> {
-    fn vblank(&self, k: u64) -> u64 {
-        self.phase + k * self.period
-    }
-    fn composed(&self, k: u64) -> u64 {
-        self.vblank(k - 1) + self.deadline
-    }
-}
-
 impl Presenter for SimCompositor<'_> {
     fn render(&mut self, plan: &FramePlan, _plane: Option<usize>) -> anyhow::Result<f64> {
         Ok(sim_render(self.clock, self.render_ns, &self.stalls, plan))
     }
     fn present(&mut self, plan: &FramePlan) -> anyhow::Result<Vec<Shown>> {
-        let handed = self.clock.now_ns();
-        if let Some(&(_, k)) = self.queued.last() {
-            // FIFO: wait for the previous frame's compose.
-            self.clock.0.set(handed.max(self.composed(k)));
-        }
-        let mut k = self.queued.last().map_or(1, |&(_, k)| k + 1);
-        while self.composed(k) < handed {
-            k += 1;
-        }
-        self.queued.push((plan.index, k));
-        let now = self.clock.now_ns();
-        let mut shown = Vec::new();
-        while self.reported < self.queued.len() {
-            let (i, k) = self.queued[self.reported];
-            if self.vblank(k) > now {
-                break;
-            }
-            shown.push(Shown {
-                index: i,
-                at_ns: self.vblank(k),
-                observed: true,
-            });
-            self.reported += 1;
-        }
-        Ok(shown)
+        let (phase, period, deadline) = (self.phase, self.period, self.deadline);
+        Ok(fifo_compose(
+            self.clock,
+            &mut self.queued,
+            &mut self.reported,
+            plan.index,
+            0,
+            |k| phase + k * period,
+            deadline,
+        ))
     }
+}
+
+/// FIFO onto a compositor that composes `deadline` after each vblank
+/// (`vblank(k)`): presenting waits for the previous frame's compose; the
+/// frame is composed at the first compose after the present and after
+/// `ready_ns` (its GPU work's end), and shown at that compose's vblank.
+/// Returns the frames whose vblank has passed, reported in order.
+fn fifo_compose(
+    clock: &SimClock,
+    queued: &mut Vec<(u64, u64)>,
+    reported: &mut usize,
+    index: u64,
+    ready_ns: u64,
+    vblank: impl Fn(u64) -> u64,
+    deadline: u64,
+) -> Vec<Shown> {
+    let composed = |k: u64| vblank(k - 1) + deadline;
+    if let Some(&(_, k)) = queued.last() {
+        clock.sleep_until_ns(composed(k));
+    }
+    let ready = clock.now_ns().max(ready_ns);
+    let mut k = queued.last().map_or(1, |&(_, k)| k + 1);
+    while composed(k) < ready {
+        k += 1;
+    }
+    queued.push((index, k));
+    let now = clock.now_ns();
+    let mut shown = Vec::new();
+    while *reported < queued.len() {
+        let (i, k) = queued[*reported];
+        if vblank(k) > now {
+            break;
+        }
+        shown.push(Shown {
+            index: i,
+            at_ns: vblank(k),
+            observed: true,
+        });
+        *reported += 1;
+    }
+    shown
 }
 
 /// Against a compositor that composes 40 % of a period after each vblank
@@ -384,12 +401,6 @@ impl SimGpuCompositor<'_> {
             reported: 0,
         }
     }
-    fn vblank(&self, k: u64) -> u64 {
-        2_000_000 + k * self.period
-    }
-    fn composed(&self, k: u64) -> u64 {
-        self.vblank(k - 1) + self.deadline
-    }
     fn gpu_ns(&self, index: u64) -> u64 {
         // Uniform in [-1, 1] from a hash of the index.
         let h = index.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11;
@@ -421,32 +432,16 @@ impl Presenter for SimGpuCompositor<'_> {
         })
     }
     fn present(&mut self, plan: &FramePlan) -> anyhow::Result<Vec<Shown>> {
-        if let Some(&(_, k)) = self.queued.last() {
-            // FIFO: wait for the previous frame's compose.
-            let t = self.clock.now_ns().max(self.composed(k));
-            self.clock.0.set(t);
-        }
-        let ready = self.clock.now_ns().max(self.gpu_end[&plan.index]);
-        let mut k = self.queued.last().map_or(1, |&(_, k)| k + 1);
-        while self.composed(k) < ready {
-            k += 1;
-        }
-        self.queued.push((plan.index, k));
-        let now = self.clock.now_ns();
-        let mut shown = Vec::new();
-        while self.reported < self.queued.len() {
-            let (i, k) = self.queued[self.reported];
-            if self.vblank(k) > now {
-                break;
-            }
-            shown.push(Shown {
-                index: i,
-                at_ns: self.vblank(k),
-                observed: true,
-            });
-            self.reported += 1;
-        }
-        Ok(shown)
+        let (period, deadline) = (self.period, self.deadline);
+        Ok(fifo_compose(
+            self.clock,
+            &mut self.queued,
+            &mut self.reported,
+            plan.index,
+            self.gpu_end[&plan.index],
+            |k| 2_000_000 + k * period,
+            deadline,
+        ))
     }
 }
 

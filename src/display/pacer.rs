@@ -165,6 +165,10 @@ pub struct Pacer {
     seen_exact: bool,
 }
 
+/// A frame whose median render time is this share of the period or more
+/// starts as soon as it may (`Pacer::plan`).
+pub const START_AT_ONCE_SHARE: f64 = 0.8;
+
 /// Render times kept for the budget (`Pacer::budget_ns`).
 pub const RENDER_HISTORY: usize = 64;
 
@@ -308,9 +312,18 @@ impl Pacer {
                 k = k.max(in_flight + 1);
                 let target = at as f64 + k as f64 * self.period_ns;
                 let handover = (target - lead).max(now as f64 + render);
+                // A frame that typically takes most of the period starts at
+                // once, as FIFO alone would start it: waking later gains under
+                // a fifth of a period, and a wake-up planned on a phase the
+                // compositor has just left (Weston, idle for a refresh,
+                // restarts its cycle 1.2 to 1.5 periods on) costs a refresh.
+                let wake = match self.expected_ns() >= START_AT_ONCE_SHARE * self.period_ns {
+                    true => now as f64,
+                    false => handover - render,
+                };
                 FramePlan {
                     index,
-                    wake_ns: (handover - render) as u64,
+                    wake_ns: wake as u64,
                     target_ns: target as u64,
                     target_refresh: refresh + k,
                     deadline_ns: (target - sure_lead).max(0.0) as u64,
