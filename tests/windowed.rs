@@ -152,12 +152,12 @@ fn shown_intervals(s: &serde_json::Value) -> Vec<f64> {
         .collect()
 }
 
-/// Weston reports when each frame was shown (wp_presentation). The
-/// compositor's own period is what FIFO gives a client that hands over
-/// frames as fast as it takes them (`--unpaced`); the paced run, which
-/// starts each frame as late as it may, must keep that cadence (median
-/// interval within 2 %: the median moves only if over half the intervals
-/// are late), and its period estimate must agree too. The output is the
+/// Weston reports when each frame was shown (wp_presentation). The paced
+/// run, which starts each frame as late as it may, must keep the
+/// compositor's period as the run measured it at start (median interval
+/// within 2 %: the median moves only if over half the intervals are late),
+/// be no slower than FIFO alone (`--unpaced`, within 2 %), and its period
+/// estimate must agree too. The output is the
 /// calibration's monitor size, so the window is that size. Both runs at a
 /// set GPU load of 60 % of the refresh (`--gpu-load`): the flat pattern's
 /// frame alone (present pass and blit) is about a fifth of the refresh
@@ -204,16 +204,27 @@ fn paced_cadence_matches_the_compositor() {
     );
     assert_eq!(f["feedback"], "presentation_time");
     assert_eq!(p["feedback"], "presentation_time");
-    let compositor = median(shown_intervals(&f)[10..].to_vec());
+    let fifo_cadence = median(shown_intervals(&f)[10..].to_vec());
     let cadence = median(shown_intervals(&p)[10..].to_vec());
     let estimate = p["refresh_period_ms"].as_f64().unwrap();
+    // The compositor's period as the run measured it before its first
+    // frame (one image shown 24 times as fast as FIFO takes it).
+    let compositor = p["measured_refresh_ms"].as_f64().unwrap();
     eprintln!(
-        "compositor {compositor:.3} ms, paced {cadence:.3} ms, estimate {estimate:.3} ms; missed {} / {}",
+        "compositor {compositor:.3} ms, paced {cadence:.3} ms, unpaced {fifo_cadence:.3} ms, \
+         estimate {estimate:.3} ms; missed {} / {}",
         f["missed_frames"], p["missed_frames"]
     );
     assert!(
         (cadence / compositor - 1.0).abs() < 0.02,
         "paced median interval {cadence} ms vs the compositor's {compositor} ms"
+    );
+    // No slower than FIFO alone. (Not "equal": under load the unpaced run's
+    // own median was 25.8 ms once against a 25.2 ms period, its GPU work
+    // landing on Weston's repaints; the paced one's was 25.19.)
+    assert!(
+        cadence <= fifo_cadence * 1.02,
+        "paced median interval {cadence} ms vs {fifo_cadence} ms unpaced"
     );
     assert!(
         (estimate / compositor - 1.0).abs() < 0.02,
