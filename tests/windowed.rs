@@ -255,11 +255,11 @@ fn paced_cadence_matches_the_compositor() {
 /// Where the GPU takes 85 % of the refresh (`--gpu-load`; a machine whose
 /// tiny frame alone takes more is at its own share, which the run's
 /// statistics give), the paced loop keeps the refreshes FIFO alone keeps:
-/// it misses at most 1 % of frames more than an unpaced run of the same
-/// frames (the benchmark's goal is 0.5 %, over 1000 frames of a quiet
-/// machine: tools/bench-pacing; 280 frames of a timed test see one or two
-/// hitches of the compositor's own either way). The first 20 frames learn
-/// the compositor's deadline and are left out of both counts.
+/// it misses no more than an unpaced run of the same frames, but for chance
+/// (three standard deviations of the difference of two Poisson counts; the
+/// benchmark, tools/bench-pacing, measures the rest over 1000 frames). The first 20 frames learn
+/// the compositor's deadline and are left out of both counts. A pair whose
+/// GPU shares differ by 10 % of the period or more is run again.
 #[test]
 fn paced_keeps_what_fifo_keeps_at_85_percent_load() {
     let w = Weston::start_sized("load", [320, 200]);
@@ -282,11 +282,26 @@ fn paced_keeps_what_fifo_keeps_at_85_percent_load() {
         std::fs::remove_file(&path).ok();
         s
     };
-    let paced = run(&[], "load-paced");
-    let fifo = run(&["--unpaced"], "load-fifo");
     let missed = |s: &serde_json::Value| per_frame(s, "missed")[20..].iter().sum::<f64>();
     let share = |s: &serde_json::Value| {
         median(per_frame(s, "gpu_ms")[20..].to_vec()) / s["refresh_period_ms"].as_f64().unwrap()
+    };
+    // The two runs compare only at the same load: where the machine slowed
+    // during one (a frame alone over the share, which the busy pass cannot
+    // take back), the pair is run again, up to three times.
+    let mut tries = 0;
+    let (paced, fifo) = loop {
+        tries += 1;
+        let paced = run(&[], "load-paced");
+        let fifo = run(&["--unpaced"], "load-fifo");
+        if (share(&paced) - share(&fifo)).abs() < 0.1 || tries == 3 {
+            break (paced, fifo);
+        }
+        eprintln!(
+            "GPU share {:.2} paced, {:.2} unpaced: not the same load; again",
+            share(&paced),
+            share(&fifo)
+        );
     };
     eprintln!(
         "GPU share {:.2} paced, {:.2} unpaced; missed {} paced, {} unpaced (of 280)",
@@ -297,9 +312,15 @@ fn paced_keeps_what_fifo_keeps_at_85_percent_load() {
     );
     // The load took: the frames really kept the GPU busy for most of the period.
     assert!(share(&paced) > 0.7, "GPU share {}", share(&paced));
+    // At this load the paced loop starts each frame at the previous one's
+    // commit, as FIFO alone does (`START_AT_ONCE_SHARE`): the two counts
+    // differ by chance. Misses as Poisson counts of mean m, the difference
+    // of two runs has a standard deviation of sqrt(2 m); three of them, with
+    // m taken as the unpaced count plus one, bound it.
+    let bound = missed(&fifo) + 3.0 * (2.0 * (missed(&fifo) + 1.0)).sqrt();
     assert!(
-        missed(&paced) <= missed(&fifo) + 0.01 * 280.0,
-        "paced missed {}, unpaced {}",
+        missed(&paced) <= bound,
+        "paced missed {}, unpaced {} (bound {bound:.1})",
         missed(&paced),
         missed(&fifo)
     );
