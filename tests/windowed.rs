@@ -120,6 +120,17 @@ fn presents_frames_with_fifo_and_no_validation_error() {
     assert_eq!(s["per_frame"].as_array().unwrap().len(), 60);
     assert_eq!(s["sync_test"]["skipped"], true);
     assert_eq!(s["sync_test"]["tries"].as_array().unwrap().len(), 0);
+    // Lavapipe has VK_EXT_calibrated_timestamps with CLOCK_MONOTONIC: each
+    // frame's GPU end is on the pacer's clock, and after its submission.
+    assert_eq!(
+        s["gpu_clock"]["pairing"], "calibrated",
+        "{}",
+        s["gpu_clock"]
+    );
+    for f in s["per_frame"].as_array().unwrap() {
+        let end = f["gpu_end_ns"].as_u64().expect("a GPU end for every frame");
+        assert!(end >= f["wake_ns"].as_u64().unwrap(), "{f}");
+    }
     let first = s["per_frame"][0]["submit_ns"].as_f64().unwrap();
     let last = s["per_frame"][59]["submit_ns"].as_f64().unwrap();
     let per_frame_ms = (last - first) / 59.0 / 1e6;

@@ -717,6 +717,11 @@ pub fn run(a: &RunArgs) -> Result<()> {
             json["sync_test"] = serde_json::to_value(&sync_result)?;
             // As retuned from the run's frames (the start's figures in the warning).
             json["gpu_load"] = serde_json::to_value(presenter.gpu_load().or(gpu_load))?;
+            // How each frame's GPU end (`gpu_end_ns`) was put on this clock.
+            json["gpu_clock"] = serde_json::json!({
+                "pairing": presenter.gpu_clock().pairing(),
+                "deviation_ns": presenter.gpu_clock().deviation_ns,
+            });
             json["frames_in_flight"] = a.frames_in_flight.into();
             json["paced"] = (!a.unpaced).into();
             // The per-frame times are on a clock whose 0 is here on CLOCK_MONOTONIC.

@@ -428,6 +428,11 @@ impl<'a> WindowPresenter<'a> {
         Ok(load)
     }
 
+    /// How the device's timestamps are put on the pacer's clock.
+    pub fn gpu_clock(&self) -> &DeviceClock {
+        &self.gpu_clock
+    }
+
     /// The `--gpu-load` as it stands (retuned from the run's frames).
     pub fn gpu_load(&self) -> Option<super::gpu_load::GpuLoad> {
         self.gpu_load
