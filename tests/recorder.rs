@@ -118,7 +118,7 @@ fn barriers_follow_declarations() -> anyhow::Result<()> {
     assert_eq!(rec.barriers, 4);
     assert_eq!(rec.state(&a), Access::TransferRead);
     assert_eq!(rec.state(&b), Access::TransferWrite);
-    let texels = dioptra::gpu::buffer::f32s_from_bytes(&b.readback_all(rec.state(&b))?);
+    let texels = dioptra::gpu::buffer::f32s_from_bytes(&rec.readback(&b)?);
     assert!(texels.iter().all(|&v| v == 0.375), "{:?}", &texels[..4]);
     drop((a, b, rec, device));
     common::assert_no_validation_errors(&counter);

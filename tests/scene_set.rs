@@ -20,7 +20,7 @@ struct Frame {
     sizes: Vec<[u32; 2]>,
 }
 
-fn read(r: &Renderer) -> Frame {
+fn read(r: &mut Renderer) -> Frame {
     Frame {
         layers: r.read_layers().unwrap(),
         depth: r.read_depth().unwrap(),
@@ -31,7 +31,7 @@ fn read(r: &Renderer) -> Frame {
 fn fresh(ctx: &GpuContext, cal: &Calibration, spec: &str, options: RenderOptions) -> Frame {
     let mut r = Renderer::new(&ctx.device, cal, &load_scene(spec).unwrap(), options).unwrap();
     r.frame().unwrap();
-    read(&r)
+    read(&mut r)
 }
 
 /// The spacing of f16 values at `v` (10 fraction bits; subnormal below 2^-14).
@@ -100,7 +100,7 @@ fn a_set_grating_renders_as_one_loaded_with_its_values() {
         for _ in 0..2 {
             r.frame().unwrap();
         }
-        let before = read(&r);
+        let before = read(&mut r);
         let want = fresh(
             &ctx,
             &cal,
@@ -119,7 +119,7 @@ fn a_set_grating_renders_as_one_loaded_with_its_values() {
         // Both slots' frames, and one more.
         for k in 0..3 {
             r.frame().unwrap();
-            let (bad, compared) = differing(&read(&r), &want);
+            let (bad, compared) = differing(&read(&mut r), &want);
             assert!(compared > 1000, "{compared}");
             assert_eq!(
                 bad, 0,
@@ -138,7 +138,7 @@ fn a_set_grating_renders_as_one_loaded_with_its_values() {
         );
         for _ in 0..2 {
             r.frame().unwrap();
-            assert_eq!(differing(&read(&r), &want).0, 0, "{placement:?}");
+            assert_eq!(differing(&read(&mut r), &want).0, 0, "{placement:?}");
         }
     }
     ctx.check_validation().unwrap();
@@ -205,7 +205,7 @@ fn hard_sets_keep_to_their_known_answers() {
     r.change_object(0, 0, &change(&info[0], Some(2.2), Some(0.0)).unwrap())
         .unwrap();
     r.frame().unwrap();
-    let f = read(&r);
+    let f = read(&mut r);
     let [w, h] = f.layers.extent;
     let mut lit_layers = 0;
     for (l, &[lw, lh]) in f.sizes.iter().enumerate() {

@@ -76,6 +76,12 @@ impl Access {
 }
 
 impl Access {
+    /// The image layout the access needs (what descriptor writes, attachments
+    /// and copies name: the one the recorder put the image in).
+    pub fn layout(self) -> vk::ImageLayout {
+        self.stage_access_layout().2
+    }
+
     /// Whether the access writes the image (so it must wait for every earlier use).
     pub fn writes(self) -> bool {
         matches!(
@@ -86,18 +92,6 @@ impl Access {
                 | Access::TransferWrite
         )
     }
-}
-
-/// Records one image barrier from `prev` to `next` usage over `range`.
-pub fn image_barrier(
-    device: &Device,
-    cmd: vk::CommandBuffer,
-    image: vk::Image,
-    range: vk::ImageSubresourceRange,
-    prev: Access,
-    next: Access,
-) {
-    image_barriers(device, cmd, &[(image, range, prev, next)]);
 }
 
 /// Records one dependency with an image barrier per (image, range, prev, next).

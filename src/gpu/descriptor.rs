@@ -1,4 +1,5 @@
-//! Descriptor set layouts, pools and the few write helpers the passes need.
+//! Descriptor set layouts and pools (the sets themselves, their writes and
+//! their checks against the shaders: src/gpu/bound_set.rs).
 
 use std::sync::Arc;
 
@@ -37,19 +38,6 @@ impl Drop for DescriptorSetLayout {
                 .destroy_descriptor_set_layout(self.raw, None)
         };
     }
-}
-
-/// Shorthand for one binding of `count` 1 visible to `stages`.
-pub fn binding(
-    index: u32,
-    ty: vk::DescriptorType,
-    stages: vk::ShaderStageFlags,
-) -> vk::DescriptorSetLayoutBinding<'static> {
-    vk::DescriptorSetLayoutBinding::default()
-        .binding(index)
-        .descriptor_type(ty)
-        .descriptor_count(1)
-        .stage_flags(stages)
 }
 
 /// Owns a pool; sets allocated from it are freed with it.
@@ -94,64 +82,4 @@ impl Drop for DescriptorPool {
     fn drop(&mut self) {
         unsafe { self.device.raw.destroy_descriptor_pool(self.raw, None) };
     }
-}
-
-/// Points `binding` of `set` at a whole buffer (uniform or storage).
-pub fn write_buffer(
-    device: &Device,
-    set: vk::DescriptorSet,
-    binding: u32,
-    ty: vk::DescriptorType,
-    buffer: vk::Buffer,
-) {
-    let infos = [vk::DescriptorBufferInfo::default()
-        .buffer(buffer)
-        .offset(0)
-        .range(vk::WHOLE_SIZE)];
-    let write = vk::WriteDescriptorSet::default()
-        .dst_set(set)
-        .dst_binding(binding)
-        .descriptor_type(ty)
-        .buffer_info(&infos);
-    unsafe { device.raw.update_descriptor_sets(&[write], &[]) };
-}
-
-/// Points `binding` of `set` at a storage image view in `layout` (GENERAL for imageStore).
-pub fn write_storage_image(
-    device: &Device,
-    set: vk::DescriptorSet,
-    binding: u32,
-    view: vk::ImageView,
-    layout: vk::ImageLayout,
-) {
-    let infos = [vk::DescriptorImageInfo::default()
-        .image_view(view)
-        .image_layout(layout)];
-    let write = vk::WriteDescriptorSet::default()
-        .dst_set(set)
-        .dst_binding(binding)
-        .descriptor_type(vk::DescriptorType::STORAGE_IMAGE)
-        .image_info(&infos);
-    unsafe { device.raw.update_descriptor_sets(&[write], &[]) };
-}
-
-/// Points `binding` of `set` at a sampled image view with its sampler, in `layout`.
-pub fn write_sampled_image(
-    device: &Device,
-    set: vk::DescriptorSet,
-    binding: u32,
-    view: vk::ImageView,
-    sampler: vk::Sampler,
-    layout: vk::ImageLayout,
-) {
-    let infos = [vk::DescriptorImageInfo::default()
-        .image_view(view)
-        .sampler(sampler)
-        .image_layout(layout)];
-    let write = vk::WriteDescriptorSet::default()
-        .dst_set(set)
-        .dst_binding(binding)
-        .descriptor_type(vk::DescriptorType::COMBINED_IMAGE_SAMPLER)
-        .image_info(&infos);
-    unsafe { device.raw.update_descriptor_sets(&[write], &[]) };
 }

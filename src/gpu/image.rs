@@ -8,7 +8,6 @@ use ash::vk;
 use gpu_allocator::vulkan::{Allocation, AllocationCreateDesc, AllocationScheme};
 use gpu_allocator::MemoryLocation;
 
-use super::barrier::{image_barrier, Access};
 use super::buffer::Buffer;
 use super::device::Device;
 
@@ -181,12 +180,6 @@ impl Image {
         self.layers_range(0, self.desc.layers)
     }
 
-    /// Records a barrier over all layers from `prev` to `next` usage (for the
-    /// one-shot uploads here; frames go through `gpu::recorder`).
-    fn barrier(&self, cmd: vk::CommandBuffer, prev: Access, next: Access) {
-        image_barrier(&self.device, cmd, self.raw, self.full_range(), prev, next);
-    }
-
     fn layer_bytes(&self) -> Result<u64> {
         let texel = texel_size(self.desc.format)
             .with_context(|| format!("no texel size known for {:?}", self.desc.format))?;
@@ -215,9 +208,9 @@ impl Image {
             })
     }
 
-    /// Fills all layers with tightly packed `data` (layer after layer) through a staging
-    /// buffer and leaves the image in `next` usage. Previous contents are discarded.
-    pub fn upload(&self, data: &[u8], next: Access) -> Result<()> {
+    /// A staging buffer holding `data`, every layer tightly packed, checked
+    /// against the image's size and usage (src/gpu/image_transfer.rs copies it).
+    pub(super) fn upload_staging(&self, data: &[u8]) -> Result<Buffer> {
         if !self.desc.usage.contains(vk::ImageUsageFlags::TRANSFER_DST) {
             bail!("image upload needs TRANSFER_DST usage");
         }
@@ -228,90 +221,63 @@ impl Image {
                 data.len()
             );
         }
-        let staging = Buffer::with_data(
+        Buffer::with_data(
             &self.device,
             "image upload staging",
             data,
             vk::BufferUsageFlags::TRANSFER_SRC,
-        )?;
-        self.device.submit_and_wait(|cmd| {
-            self.barrier(cmd, Access::Undefined, Access::TransferWrite);
-            let region = self.copy_region(0, self.desc.layers);
-            unsafe {
-                self.device.raw.cmd_copy_buffer_to_image(
-                    cmd,
-                    staging.raw,
-                    self.raw,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    &[region],
-                )
-            };
-            self.barrier(cmd, Access::TransferWrite, next);
-            Ok(())
-        })
+        )
     }
 
-    /// Reads one layer, tightly packed. `current` is how the image was last used (it is
-    /// put back into that usage afterwards).
-    pub fn readback_layer(&self, layer: u32, current: Access) -> Result<Vec<u8>> {
-        if layer >= self.desc.layers {
-            bail!("layer {layer} out of {}", self.desc.layers);
-        }
-        self.readback_layers(layer, 1, current)
-    }
-
-    /// Reads all layers, tightly packed, layer after layer.
-    pub fn readback_all(&self, current: Access) -> Result<Vec<u8>> {
-        self.readback_layers(0, self.desc.layers, current)
-    }
-
-    fn readback_layers(&self, first_layer: u32, count: u32, current: Access) -> Result<Vec<u8>> {
+    /// A host-readable buffer for layers `first..first + count`.
+    pub(super) fn readback_staging(&self, first: u32, count: u32) -> Result<Buffer> {
         // Checked here: validation would catch it, but only when enabled.
         if !self.desc.usage.contains(vk::ImageUsageFlags::TRANSFER_SRC) {
             bail!("image readback needs TRANSFER_SRC usage");
         }
-        let size = self.layer_bytes()? * count as u64;
-        let staging = Buffer::new(
+        if count == 0 || first + count > self.desc.layers {
+            bail!("layers {first}..{} of {}", first + count, self.desc.layers);
+        }
+        Buffer::new(
             &self.device,
             "image readback staging",
-            size,
+            self.layer_bytes()? * count as u64,
             vk::BufferUsageFlags::TRANSFER_DST,
             MemoryLocation::GpuToCpu,
-        )?;
-        self.device.submit_and_wait(|cmd| {
-            let range = self.layers_range(first_layer, count);
-            image_barrier(
-                &self.device,
-                cmd,
-                self.raw,
-                range,
-                current,
-                Access::TransferRead,
-            );
-            let region = self.copy_region(first_layer, count);
-            unsafe {
-                self.device.raw.cmd_copy_image_to_buffer(
-                    cmd,
-                    self.raw,
-                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                    staging.raw,
-                    &[region],
-                )
-            };
-            super::barrier::host_read_barrier(&self.device, cmd);
-            if current != Access::Undefined {
-                image_barrier(
-                    &self.device,
-                    cmd,
-                    self.raw,
-                    range,
-                    Access::TransferRead,
-                    current,
-                );
-            }
-            Ok(())
-        })?;
-        staging.read()
+        )
+    }
+
+    /// Records the copy of `staging` into every layer, the image in `layout`.
+    pub(super) fn record_copy_from(
+        &self,
+        cmd: vk::CommandBuffer,
+        staging: &Buffer,
+        layout: vk::ImageLayout,
+    ) {
+        let region = self.copy_region(0, self.desc.layers);
+        unsafe {
+            self.device
+                .raw
+                .cmd_copy_buffer_to_image(cmd, staging.raw, self.raw, layout, &[region])
+        };
+    }
+
+    /// Records the copy of layers `first..first + count` into `staging`,
+    /// the image in `layout`, made visible to the host.
+    pub(super) fn record_copy_to(
+        &self,
+        cmd: vk::CommandBuffer,
+        staging: &Buffer,
+        (first, count): (u32, u32),
+        layout: vk::ImageLayout,
+    ) {
+        let region = self.copy_region(first, count);
+        unsafe {
+            self.device
+                .raw
+                .cmd_copy_image_to_buffer(cmd, self.raw, layout, staging.raw, &[region])
+        };
+        super::barrier::host_read_barrier(&self.device, cmd);
     }
 
     pub fn device(&self) -> &Arc<Device> {

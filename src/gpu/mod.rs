@@ -3,6 +3,7 @@
 //! `Arc<Instance>`), so drop order is always objects -> device -> instance.
 
 pub mod barrier;
+pub mod bound_set;
 pub mod buffer;
 pub mod context;
 pub mod descriptor;
@@ -10,6 +11,7 @@ pub mod device;
 pub mod device_clock;
 pub mod frames;
 pub mod image;
+pub mod image_transfer;
 pub mod instance;
 pub mod physical_device;
 pub mod pipeline;
@@ -17,6 +19,7 @@ pub mod profiler;
 pub mod recorder;
 pub mod sampler;
 pub mod shader;
+pub mod shader_bindings;
 pub mod surface;
 pub mod surface_format;
 pub mod swapchain;

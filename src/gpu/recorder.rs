@@ -58,6 +58,12 @@ impl ImageUse {
             external: true,
         }
     }
+
+    /// The layout the image is in while the step runs: what the step's
+    /// commands name.
+    pub fn layout(&self) -> vk::ImageLayout {
+        self.access.layout()
+    }
 }
 
 /// Records a step's commands; its declared images are ready when it runs.
@@ -109,8 +115,7 @@ impl Recorder {
         }
     }
 
-    /// How `image` was last used (`Undefined` if never): what a readback
-    /// must transition from.
+    /// How `image` was last used (`Undefined` if never).
     pub fn state(&self, image: &Image) -> Access {
         self.states
             .get(&image.raw)
@@ -118,10 +123,11 @@ impl Recorder {
             .unwrap_or(Access::Undefined)
     }
 
-    /// Records that a one-shot outside any frame (an upload in
-    /// `gpu::image`, which makes its own barriers) left `image` in `access`.
-    pub fn adopt(&mut self, image: &Image, access: Access) {
-        self.states.insert(image.raw, access);
+    /// Records `steps` into a one-shot command buffer, submits it and waits
+    /// (uploads, readbacks, work outside the frame ring).
+    pub fn submit_and_wait(&mut self, steps: Vec<Step<'_>>) -> Result<()> {
+        let device = self.device.clone();
+        device.submit_and_wait(|cmd| self.record(cmd, None, steps))
     }
 
     /// Records `steps` into `cmd` in order, each preceded by the barriers its

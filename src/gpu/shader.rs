@@ -9,6 +9,7 @@ use anyhow::{Context, Result};
 use ash::vk;
 
 use super::device::Device;
+use super::shader_bindings::{reflect, ShaderBinding};
 
 macro_rules! shader_sources {
     ($($name:literal),* $(,)?) => {
@@ -176,6 +177,8 @@ pub struct ShaderModule {
     pub raw: vk::ShaderModule,
     pub stage: vk::ShaderStageFlags,
     pub name: String,
+    /// The descriptor bindings its SPIR-V declares.
+    pub bindings: Vec<ShaderBinding>,
     device: Arc<Device>,
 }
 
@@ -186,6 +189,7 @@ impl ShaderModule {
         stage: vk::ShaderStageFlags,
         spirv: &[u32],
     ) -> Result<Self> {
+        let bindings = reflect(spirv).with_context(|| format!("shader {name}"))?;
         let info = vk::ShaderModuleCreateInfo::default().code(spirv);
         let raw = unsafe { device.raw.create_shader_module(&info, None) }
             .with_context(|| format!("vkCreateShaderModule({name})"))?;
@@ -194,6 +198,7 @@ impl ShaderModule {
             raw,
             stage,
             name: name.to_owned(),
+            bindings,
             device: device.clone(),
         })
     }

@@ -37,20 +37,22 @@ impl BlitPass {
 
     /// The blit, then `target` handed to the presentation engine.
     pub fn steps(&self, target: SwapTarget) -> Vec<Step<'_>> {
+        let src = ImageUse::new(&self.display, Access::TransferRead);
+        let dst = ImageUse::external(target.image, Access::TransferWrite);
         vec![
-            Step::new(
-                Some("blit"),
-                vec![
-                    ImageUse::new(&self.display, Access::TransferRead),
-                    ImageUse::external(target.image, Access::TransferWrite),
-                ],
-                move |cmd| self.record(cmd, target),
-            ),
+            Step::new(Some("blit"), vec![src, dst], move |cmd| {
+                self.record(cmd, target, [src, dst])
+            }),
             Step::transition(vec![ImageUse::external(target.image, Access::Present)]),
         ]
     }
 
-    fn record(&self, cmd: vk::CommandBuffer, target: SwapTarget) -> Result<()> {
+    fn record(
+        &self,
+        cmd: vk::CommandBuffer,
+        target: SwapTarget,
+        [src, dst]: [ImageUse; 2],
+    ) -> Result<()> {
         let d = &self.display.desc;
         let layers = vk::ImageSubresourceLayers {
             aspect_mask: vk::ImageAspectFlags::COLOR,
@@ -73,10 +75,10 @@ impl BlitPass {
             unsafe {
                 self.device.raw.cmd_copy_image(
                     cmd,
-                    self.display.raw,
-                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                    target.image,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    src.image,
+                    src.layout(),
+                    dst.image,
+                    dst.layout(),
                     &[region],
                 )
             };
@@ -116,10 +118,10 @@ impl BlitPass {
         unsafe {
             self.device.raw.cmd_blit_image(
                 cmd,
-                self.display.raw,
-                vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                target.image,
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                src.image,
+                src.layout(),
+                dst.image,
+                dst.layout(),
                 &[region],
                 vk::Filter::NEAREST,
             )
@@ -131,23 +133,20 @@ impl BlitPass {
 /// Monitor pixels outside every tile stay black: the display image is
 /// cleared once, before its first frame, and never written there again.
 pub fn clear_display_step<'a>(device: &'a Device, display: &'a Image) -> Step<'a> {
-    Step::new(
-        None,
-        vec![ImageUse::new(display, Access::TransferWrite)],
-        move |cmd| {
-            let black = vk::ClearColorValue {
-                float32: [0.0, 0.0, 0.0, 1.0],
-            };
-            unsafe {
-                device.raw.cmd_clear_color_image(
-                    cmd,
-                    display.raw,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                    &black,
-                    &[display.full_range()],
-                )
-            };
-            Ok(())
-        },
-    )
+    let dst = ImageUse::new(display, Access::TransferWrite);
+    Step::new(None, vec![dst], move |cmd| {
+        let black = vk::ClearColorValue {
+            float32: [0.0, 0.0, 0.0, 1.0],
+        };
+        unsafe {
+            device.raw.cmd_clear_color_image(
+                cmd,
+                dst.image,
+                dst.layout(),
+                &black,
+                &[display.full_range()],
+            )
+        };
+        Ok(())
+    })
 }

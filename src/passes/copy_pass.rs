@@ -55,26 +55,26 @@ impl CopyPass {
 
     /// One step: colour and depth copied into the pass's own targets.
     pub fn steps(&self) -> Vec<Step<'_>> {
-        vec![Step::new(
-            Some("copy"),
-            vec![
-                ImageUse::new(&self.colour, Access::TransferRead),
-                ImageUse::new(&self.depth, Access::TransferRead),
-                ImageUse::new(&self.colour_dst, Access::TransferWrite),
-                ImageUse::new(&self.depth_dst, Access::TransferWrite),
-            ],
-            |cmd| {
-                self.record(cmd);
-                Ok(())
-            },
-        )]
-    }
-
-    fn record(&self, cmd: vk::CommandBuffer) {
-        for (src, dst) in [
+        let pairs = [
             (&*self.colour, &self.colour_dst),
             (&*self.depth, &self.depth_dst),
-        ] {
+        ]
+        .map(|(src, dst)| {
+            (
+                src,
+                ImageUse::new(src, Access::TransferRead),
+                ImageUse::new(dst, Access::TransferWrite),
+            )
+        });
+        let uses = pairs.iter().flat_map(|&(_, s, d)| [s, d]).collect();
+        vec![Step::new(Some("copy"), uses, move |cmd| {
+            self.record(cmd, pairs);
+            Ok(())
+        })]
+    }
+
+    fn record(&self, cmd: vk::CommandBuffer, pairs: [(&Image, ImageUse, ImageUse); 2]) {
+        for (src, src_use, dst_use) in pairs {
             let aspect = if src.aspect.contains(vk::ImageAspectFlags::DEPTH) {
                 vk::ImageAspectFlags::DEPTH
             } else {
@@ -106,10 +106,10 @@ impl CopyPass {
             unsafe {
                 self.device.raw.cmd_copy_image(
                     cmd,
-                    src.raw,
-                    vk::ImageLayout::TRANSFER_SRC_OPTIMAL,
-                    dst.raw,
-                    vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                    src_use.image,
+                    src_use.layout(),
+                    dst_use.image,
+                    dst_use.layout(),
                     &regions,
                 )
             };

@@ -4,8 +4,8 @@
 use super::filter_params::DepthFilterGpu;
 use super::{bytes_of, groups};
 use crate::frame_plan::ViewLayout;
-use crate::gpu::descriptor::{self, DescriptorPool, DescriptorSetLayout};
-use crate::gpu::recorder::{ImageUse, Step};
+use crate::gpu::bound_set::{bind, BoundImage, BoundSets, Resource};
+use crate::gpu::recorder::Step;
 use crate::gpu::{Access, Buffer, Device, Image, Pipeline, PipelineLayout, Sampler, ShaderModule};
 use crate::optics::StoredDepthFilter;
 use anyhow::{Context, Result};
@@ -23,15 +23,11 @@ pub(crate) struct Push {
 pub struct FilterPass {
     pipeline: Pipeline,
     layout: PipelineLayout,
-    _set_layout: DescriptorSetLayout,
-    _pool: DescriptorPool,
-    set: vk::DescriptorSet,
+    /// The parameters, the layers weighted in place and the depth read.
+    bound: BoundSets,
     _params: Buffer,
     _sampler: Sampler,
     layers: Vec<Push>,
-    /// Weighted in place (read and written), and read: the descriptors' images.
-    colour: Arc<Image>,
-    depth: Arc<Image>,
     device: Arc<Device>,
 }
 
@@ -60,71 +56,41 @@ impl FilterPass {
             bytes_of(&params),
             vk::BufferUsageFlags::STORAGE_BUFFER,
         )?;
-        let cs = vk::ShaderStageFlags::COMPUTE;
-        let set_layout = DescriptorSetLayout::new(
+        let shader = ShaderModule::from_registry_with(
             device,
-            "filter set layout",
-            &[
-                descriptor::binding(0, vk::DescriptorType::STORAGE_BUFFER, cs),
-                descriptor::binding(1, vk::DescriptorType::STORAGE_IMAGE, cs),
-                descriptor::binding(2, vk::DescriptorType::COMBINED_IMAGE_SAMPLER, cs),
-            ],
+            "depth_filter.comp",
+            &[("LAYER_FORMAT", layer_qualifier(colour.desc.format)?)],
         )?;
-        let pool = DescriptorPool::new(
-            device,
-            "filter pool",
-            1,
-            &[
-                vk::DescriptorPoolSize {
-                    ty: vk::DescriptorType::STORAGE_BUFFER,
-                    descriptor_count: 1,
-                },
-                vk::DescriptorPoolSize {
-                    ty: vk::DescriptorType::STORAGE_IMAGE,
-                    descriptor_count: 1,
-                },
-                vk::DescriptorPoolSize {
-                    ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-                    descriptor_count: 1,
-                },
-            ],
-        )?;
-        let set = pool.allocate(&set_layout)?;
         let sampler = Sampler::nearest(device, "filter depth sampler")?;
-        descriptor::write_buffer(
+        let bound = BoundSets::one(
             device,
-            set,
+            "filter",
             0,
-            vk::DescriptorType::STORAGE_BUFFER,
-            params_buf.raw,
-        );
-        descriptor::write_storage_image(
-            device,
-            set,
-            1,
-            colour.array_view,
-            vk::ImageLayout::GENERAL,
-        );
-        descriptor::write_sampled_image(
-            device,
-            set,
-            2,
-            depth.array_view,
-            sampler.raw,
-            vk::ImageLayout::GENERAL,
-        );
+            &[&shader],
+            vec![
+                bind(0, Resource::Buffer(&params_buf)),
+                // Weighted in place: read and written.
+                bind(
+                    1,
+                    Resource::StorageImage(BoundImage::array(colour, Access::ComputeShaderWrite)),
+                ),
+                bind(
+                    2,
+                    Resource::Sampled(
+                        BoundImage::array(depth, Access::ComputeShaderRead),
+                        &sampler,
+                    ),
+                ),
+            ],
+        )?;
+        let cs = vk::ShaderStageFlags::COMPUTE;
         let push = [vk::PushConstantRange {
             stage_flags: cs,
             offset: 0,
             size: std::mem::size_of::<Push>() as u32,
         }];
         let pipeline_layout =
-            PipelineLayout::new(device, "filter pipeline layout", &[set_layout.raw], &push)?;
-        let shader = ShaderModule::from_registry_with(
-            device,
-            "depth_filter.comp",
-            &[("LAYER_FORMAT", layer_qualifier(colour.desc.format)?)],
-        )?;
+            PipelineLayout::new(device, "filter pipeline layout", &[bound.layout()], &push)?;
         let pipeline = Pipeline::compute(device, "filter pipeline", &pipeline_layout, &shader)?;
         let layers = layout
             .views
@@ -139,31 +105,20 @@ impl FilterPass {
         Ok(FilterPass {
             pipeline,
             layout: pipeline_layout,
-            _set_layout: set_layout,
-            _pool: pool,
-            set,
+            bound,
             _params: params_buf,
             _sampler: sampler,
             layers,
-            colour: colour.clone(),
-            depth: depth.clone(),
             device: device.clone(),
         })
     }
 
     /// One step: colour weighted in place by the weight at the stored depth.
     pub fn steps(&self) -> Vec<Step<'_>> {
-        vec![Step::new(
-            Some("filter"),
-            vec![
-                ImageUse::new(&self.colour, Access::ComputeShaderWrite),
-                ImageUse::new(&self.depth, Access::ComputeShaderRead),
-            ],
-            |cmd| {
-                self.record(cmd);
-                Ok(())
-            },
-        )]
+        vec![Step::new(Some("filter"), self.bound.uses(0), |cmd| {
+            self.record(cmd);
+            Ok(())
+        })]
     }
 
     fn record(&self, cmd: vk::CommandBuffer) {
@@ -175,7 +130,7 @@ impl FilterPass {
                 vk::PipelineBindPoint::COMPUTE,
                 self.layout.raw,
                 0,
-                &[self.set],
+                &[self.bound.set(0)],
                 &[],
             );
             for push in &self.layers {

@@ -63,42 +63,39 @@ impl FlashPass {
 
     /// The patch, white or black, written over the display image.
     pub fn steps(&self, white: bool) -> Vec<Step<'_>> {
-        vec![Step::new(
-            None,
-            vec![ImageUse::new(&self.display, Access::TransferWrite)],
-            move |cmd| {
-                let region = vk::BufferImageCopy {
-                    buffer_offset: if white { 0 } else { self.black_offset },
-                    buffer_row_length: 0,
-                    buffer_image_height: 0,
-                    image_subresource: vk::ImageSubresourceLayers {
-                        aspect_mask: vk::ImageAspectFlags::COLOR,
-                        mip_level: 0,
-                        base_array_layer: 0,
-                        layer_count: 1,
-                    },
-                    image_offset: vk::Offset3D {
-                        x: self.origin[0] as i32,
-                        y: self.origin[1] as i32,
-                        z: 0,
-                    },
-                    image_extent: vk::Extent3D {
-                        width: self.size[0],
-                        height: self.size[1],
-                        depth: 1,
-                    },
-                };
-                unsafe {
-                    self.device.raw.cmd_copy_buffer_to_image(
-                        cmd,
-                        self.texels.raw,
-                        self.display.raw,
-                        vk::ImageLayout::TRANSFER_DST_OPTIMAL,
-                        &[region],
-                    )
-                };
-                Ok(())
-            },
-        )]
+        let dst = ImageUse::new(&self.display, Access::TransferWrite);
+        vec![Step::new(None, vec![dst], move |cmd| {
+            let region = vk::BufferImageCopy {
+                buffer_offset: if white { 0 } else { self.black_offset },
+                buffer_row_length: 0,
+                buffer_image_height: 0,
+                image_subresource: vk::ImageSubresourceLayers {
+                    aspect_mask: vk::ImageAspectFlags::COLOR,
+                    mip_level: 0,
+                    base_array_layer: 0,
+                    layer_count: 1,
+                },
+                image_offset: vk::Offset3D {
+                    x: self.origin[0] as i32,
+                    y: self.origin[1] as i32,
+                    z: 0,
+                },
+                image_extent: vk::Extent3D {
+                    width: self.size[0],
+                    height: self.size[1],
+                    depth: 1,
+                },
+            };
+            unsafe {
+                self.device.raw.cmd_copy_buffer_to_image(
+                    cmd,
+                    self.texels.raw,
+                    dst.image,
+                    dst.layout(),
+                    &[region],
+                )
+            };
+            Ok(())
+        })]
     }
 }

@@ -7,7 +7,7 @@
 //! writes no image: the recorder needs no barrier for it.
 
 use crate::gpu::barrier::memory_barrier;
-use crate::gpu::descriptor::{self, DescriptorPool, DescriptorSetLayout};
+use crate::gpu::bound_set::{bind, BoundSets, Resource};
 use crate::gpu::recorder::Step;
 use crate::gpu::{
     Buffer, Device, MemoryLocation, Pipeline, PipelineLayout, Profiler, ShaderModule,
@@ -27,13 +27,11 @@ const MAX_DISPATCHES: u32 = 100_000;
 pub struct LoadPass {
     pipeline: Pipeline,
     layout: PipelineLayout,
-    set: vk::DescriptorSet,
+    bound: BoundSets,
     /// Dispatches each frame runs.
     pub dispatches: u32,
     /// Nanoseconds a dispatch takes on this device, with its barrier (measured).
     pub ns_per_dispatch: f64,
-    _pool: DescriptorPool,
-    _set_layout: DescriptorSetLayout,
     _sink: Buffer,
     device: Arc<Device>,
 }
@@ -48,42 +46,27 @@ impl LoadPass {
             vk::BufferUsageFlags::STORAGE_BUFFER,
             MemoryLocation::GpuOnly,
         )?;
-        let set_layout = DescriptorSetLayout::new(
+        let shader = ShaderModule::from_registry(device, "busy.comp")?;
+        let bound = BoundSets::one(
             device,
-            "load set layout",
-            &[descriptor::binding(
-                0,
-                vk::DescriptorType::STORAGE_BUFFER,
-                cs,
-            )],
+            "load",
+            0,
+            &[&shader],
+            vec![bind(0, Resource::Buffer(&sink))],
         )?;
-        let pool = DescriptorPool::new(
-            device,
-            "load pool",
-            1,
-            &[vk::DescriptorPoolSize {
-                ty: vk::DescriptorType::STORAGE_BUFFER,
-                descriptor_count: 1,
-            }],
-        )?;
-        let set = pool.allocate(&set_layout)?;
-        descriptor::write_buffer(device, set, 0, vk::DescriptorType::STORAGE_BUFFER, sink.raw);
         let push = [vk::PushConstantRange {
             stage_flags: cs,
             offset: 0,
             size: 4,
         }];
-        let layout = PipelineLayout::new(device, "load pipeline layout", &[set_layout.raw], &push)?;
-        let shader = ShaderModule::from_registry(device, "busy.comp")?;
+        let layout = PipelineLayout::new(device, "load pipeline layout", &[bound.layout()], &push)?;
         let pipeline = Pipeline::compute(device, "load pipeline", &layout, &shader)?;
         let mut pass = LoadPass {
             pipeline,
             layout,
-            set,
+            bound,
             dispatches: 0,
             ns_per_dispatch: 1.0,
-            _pool: pool,
-            _set_layout: set_layout,
             _sink: sink,
             device: device.clone(),
         };
@@ -146,7 +129,7 @@ impl LoadPass {
                 vk::PipelineBindPoint::COMPUTE,
                 self.layout.raw,
                 0,
-                &[self.set],
+                &[self.bound.set(0)],
                 &[],
             );
             d.cmd_push_constants(

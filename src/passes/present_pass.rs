@@ -8,7 +8,7 @@
 use super::{bytes_of, groups};
 use crate::calibration::Calibration;
 use crate::frame_plan::{tile_params, transfer_lut, TileParams, ViewLayout, TILE_PARAMS_SIZE};
-use crate::gpu::descriptor::{self, DescriptorPool, DescriptorSetLayout};
+use crate::gpu::bound_set::{bind, BoundImage, BoundSets, Resource};
 use crate::gpu::recorder::{ImageUse, Step};
 use crate::gpu::{Access, Buffer, Device, Image, Pipeline, PipelineLayout, Sampler, ShaderModule};
 use crate::passes::display_format::DisplayFormat;
@@ -62,14 +62,13 @@ impl PresentForm {
 
 pub struct PresentPass {
     pipeline: Pipeline,
-    form: PresentForm,
-    /// Sampled, and written: the descriptors' images.
-    layers: Arc<Image>,
+    /// The layers sampled, the transfer tables, and in the compute form
+    /// the display written.
+    bound: BoundSets,
+    /// The fragment form's colour attachment: the display.
+    display_use: Option<ImageUse>,
     display: Arc<Image>,
     layout: PipelineLayout,
-    _set_layout: DescriptorSetLayout,
-    _pool: DescriptorPool,
-    set: vk::DescriptorSet,
     _lut: Buffer,
     _index: Buffer,
     _sampler: Sampler,
@@ -89,7 +88,6 @@ impl PresentPass {
     ) -> Result<Self> {
         let form = PresentForm::for_display(form, format, cal.monitor.bits_per_channel);
         let fragment = form == PresentForm::Fragment;
-        let cs = vk::ShaderStageFlags::COMPUTE | vk::ShaderStageFlags::FRAGMENT;
         let lut = transfer_lut(cal);
         let lut_buf = Buffer::with_data(
             device,
@@ -105,91 +103,59 @@ impl PresentPass {
             crate::gpu::buffer::as_bytes(&index),
             vk::BufferUsageFlags::STORAGE_BUFFER,
         )?;
-        // The display as a storage image (binding 1) in the compute form
-        // only: the fragment form writes it as the colour attachment, and a
-        // format without a GLSL qualifier has no storage usage at all.
-        let mut bindings = vec![
-            descriptor::binding(0, vk::DescriptorType::COMBINED_IMAGE_SAMPLER, cs),
-            descriptor::binding(2, vk::DescriptorType::STORAGE_BUFFER, cs),
-            descriptor::binding(3, vk::DescriptorType::STORAGE_BUFFER, cs),
-        ];
-        if !fragment {
-            bindings.push(descriptor::binding(
-                1,
-                vk::DescriptorType::STORAGE_IMAGE,
-                cs,
-            ));
-        }
-        let set_layout = DescriptorSetLayout::new(device, "present set layout", &bindings)?;
-        let pool = DescriptorPool::new(
-            device,
-            "present pool",
-            1,
-            &[
-                vk::DescriptorPoolSize {
-                    ty: vk::DescriptorType::COMBINED_IMAGE_SAMPLER,
-                    descriptor_count: 1,
-                },
-                vk::DescriptorPoolSize {
-                    ty: vk::DescriptorType::STORAGE_IMAGE,
-                    descriptor_count: 1,
-                },
-                vk::DescriptorPoolSize {
-                    ty: vk::DescriptorType::STORAGE_BUFFER,
-                    descriptor_count: 2,
-                },
-            ],
-        )?;
-        let set = pool.allocate(&set_layout)?;
-        let sampler = Sampler::nearest(device, "present layer sampler")?;
-        descriptor::write_sampled_image(
-            device,
-            set,
-            0,
-            layers.array_view,
-            sampler.raw,
-            vk::ImageLayout::GENERAL,
-        );
-        if !fragment {
-            descriptor::write_storage_image(
+        let shaders = if fragment {
+            vec![
+                ShaderModule::from_registry(device, "present.vert")?,
+                ShaderModule::from_registry(device, "present.frag")?,
+            ]
+        } else {
+            let qualifier = format
+                .qualifier()
+                .context("the compute form needs a format GLSL can name")?;
+            vec![ShaderModule::from_registry_with(
                 device,
-                set,
-                1,
-                display.layer_views[0],
-                vk::ImageLayout::GENERAL,
-            );
-        }
-        descriptor::write_buffer(
-            device,
-            set,
-            2,
-            vk::DescriptorType::STORAGE_BUFFER,
-            lut_buf.raw,
-        );
-        descriptor::write_buffer(
-            device,
-            set,
-            3,
-            vk::DescriptorType::STORAGE_BUFFER,
-            index_buf.raw,
-        );
+                "present.comp",
+                &[("OUTPUT_FORMAT", qualifier)],
+            )?]
+        };
+        let sampler = Sampler::nearest(device, "present layer sampler")?;
+        // The sampler reads GENERAL in either form.
+        let mut binds = vec![
+            bind(
+                0,
+                Resource::Sampled(BoundImage::array(layers, Access::ShaderRead), &sampler),
+            ),
+            bind(2, Resource::Buffer(&lut_buf)),
+            bind(3, Resource::Buffer(&index_buf)),
+        ];
+        // The display as a storage image in the compute form only: the
+        // fragment form writes it as the colour attachment, and a format
+        // without a GLSL qualifier has no storage usage at all.
+        let display_use = if fragment {
+            Some(ImageUse::new(display, Access::ColorAttachmentWrite))
+        } else {
+            let image = BoundImage::single(display, Access::ComputeShaderWrite)?;
+            binds.push(bind(1, Resource::StorageImage(image)));
+            None
+        };
+        let modules: Vec<&ShaderModule> = shaders.iter().collect();
+        let bound = BoundSets::one(device, "present", 0, &modules, binds)?;
+        let cs = vk::ShaderStageFlags::COMPUTE | vk::ShaderStageFlags::FRAGMENT;
         let push = [vk::PushConstantRange {
             stage_flags: cs,
             offset: 0,
             size: TILE_PARAMS_SIZE as u32,
         }];
         let pipeline_layout =
-            PipelineLayout::new(device, "present pipeline layout", &[set_layout.raw], &push)?;
-        let pipeline = if fragment {
-            let vs = ShaderModule::from_registry(device, "present.vert")?;
-            let fs = ShaderModule::from_registry(device, "present.frag")?;
-            Pipeline::graphics(
+            PipelineLayout::new(device, "present pipeline layout", &[bound.layout()], &push)?;
+        let pipeline = match shaders.as_slice() {
+            [vs, fs] => Pipeline::graphics(
                 device,
                 "present pipeline (fragment)",
                 &pipeline_layout,
                 &crate::gpu::GraphicsDesc {
-                    vertex: &vs,
-                    fragment: &fs,
+                    vertex: vs,
+                    fragment: fs,
                     color_formats: &[display.desc.format],
                     depth_format: None,
                     view_mask: 0,
@@ -197,29 +163,18 @@ impl PresentPass {
                     cull_mode: vk::CullModeFlags::NONE,
                     topology: vk::PrimitiveTopology::TRIANGLE_LIST,
                 },
-            )?
-        } else {
-            let qualifier = format
-                .qualifier()
-                .context("the compute form needs a format GLSL can name")?;
-            let shader = ShaderModule::from_registry_with(
-                device,
-                "present.comp",
-                &[("OUTPUT_FORMAT", qualifier)],
-            )?;
-            Pipeline::compute(device, "present pipeline", &pipeline_layout, &shader)?
+            )?,
+            [shader] => Pipeline::compute(device, "present pipeline", &pipeline_layout, &shader)?,
+            _ => unreachable!("one or two shaders"),
         };
         let tiles = tile_params(cal);
         debug_assert_eq!(tiles.len(), layout.layers());
         Ok(PresentPass {
             pipeline,
-            form,
-            layers: layers.clone(),
+            bound,
+            display_use,
             display: display.clone(),
             layout: pipeline_layout,
-            _set_layout: set_layout,
-            _pool: pool,
-            set,
             _lut: lut_buf,
             _index: index_buf,
             _sampler: sampler,
@@ -238,22 +193,12 @@ impl PresentPass {
     }
 
     pub fn steps(&self, only_plane: Option<usize>) -> Vec<Step<'_>> {
-        let display = match self.form {
-            PresentForm::Fragment => Access::ColorAttachmentWrite,
-            PresentForm::Compute => Access::ComputeShaderWrite,
-        };
-        vec![Step::new(
-            Some("present"),
-            vec![
-                // The sampler reads GENERAL in either form.
-                ImageUse::new(&self.layers, Access::ShaderRead),
-                ImageUse::new(&self.display, display),
-            ],
-            move |cmd| {
-                self.record(cmd, only_plane);
-                Ok(())
-            },
-        )]
+        let mut uses = self.bound.uses(0);
+        uses.extend(self.display_use);
+        vec![Step::new(Some("present"), uses, move |cmd| {
+            self.record(cmd, only_plane);
+            Ok(())
+        })]
     }
 
     fn record(&self, cmd: vk::CommandBuffer, only_plane: Option<usize>) {
@@ -261,13 +206,13 @@ impl PresentPass {
         let planes = self.tiles.len() / 2;
         let stages = vk::ShaderStageFlags::COMPUTE | vk::ShaderStageFlags::FRAGMENT;
         let bind = self.pipeline.bind_point;
-        let fragment = self.form == PresentForm::Fragment;
+        let fragment = self.display_use.is_some();
         let extent = self.display.extent();
         unsafe {
-            if fragment {
+            if let Some(display) = self.display_use {
                 let colour = [vk::RenderingAttachmentInfo::default()
                     .image_view(self.display.layer_views[0])
-                    .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                    .image_layout(display.layout())
                     .load_op(vk::AttachmentLoadOp::LOAD)
                     .store_op(vk::AttachmentStoreOp::STORE)];
                 let info = vk::RenderingInfo::default()
@@ -281,7 +226,7 @@ impl PresentPass {
                 crate::gpu::pipeline::set_viewport_scissor(&self.device, cmd, extent);
             }
             d.cmd_bind_pipeline(cmd, bind, self.pipeline.raw);
-            d.cmd_bind_descriptor_sets(cmd, bind, self.layout.raw, 0, &[self.set], &[]);
+            d.cmd_bind_descriptor_sets(cmd, bind, self.layout.raw, 0, &[self.bound.set(0)], &[]);
             for (i, t) in self.tiles.iter().enumerate() {
                 let mut t = *t;
                 if only_plane.is_some_and(|p| p != i % planes) {

@@ -8,8 +8,8 @@
 use super::scene_pass::ScenePass;
 use super::{bytes_of, groups};
 use crate::frame_plan::ViewLayout;
-use crate::gpu::descriptor::{self, DescriptorPool, DescriptorSetLayout};
-use crate::gpu::recorder::{ImageUse, Recorder, Step};
+use crate::gpu::bound_set::{bind, BoundImage, BoundSets, Resource};
+use crate::gpu::recorder::{Recorder, Step};
 use crate::gpu::{Access, Device, Image, ImageDesc, Pipeline, PipelineLayout, ShaderModule};
 use crate::scene::Scene;
 use anyhow::{bail, Result};
@@ -27,20 +27,24 @@ pub(crate) struct Push {
 }
 
 pub struct PupilPass {
+    work: PupilWork,
+    /// The states of the pass's images, apart from the work whose steps it
+    /// records (the steps borrow the one, recording borrows the other).
+    recorder: Recorder,
+}
+
+struct PupilWork {
     scene: ScenePass,
     pipeline: Pipeline,
     layout: PipelineLayout,
-    _set_layout: DescriptorSetLayout,
-    _pool: DescriptorPool,
-    set: vk::DescriptorSet,
+    /// The viewpoints read, the sum written.
+    bound: BoundSets,
     /// Per state, its multiview passes (indices into the layout's passes).
     states: Vec<Range<usize>>,
     /// Per multiview pass, its push constants.
     pushes: Vec<Push>,
-    views: Arc<Image>,
     _depth: Arc<Image>,
     sum: Arc<Image>,
-    recorder: Recorder,
     device: Arc<Device>,
 }
 
@@ -120,55 +124,61 @@ impl PupilPass {
             bail!("the layout's passes are not the states' views");
         }
 
-        let cs = vk::ShaderStageFlags::COMPUTE;
-        let si = vk::DescriptorType::STORAGE_IMAGE;
-        let set_layout = DescriptorSetLayout::new(
+        let shader = ShaderModule::from_registry(device, "pupil_accumulate.comp")?;
+        let bound = BoundSets::one(
             device,
-            "pupil set layout",
-            &[
-                descriptor::binding(0, si, cs),
-                descriptor::binding(1, si, cs),
+            "pupil",
+            0,
+            &[&shader],
+            vec![
+                bind(
+                    0,
+                    Resource::StorageImage(BoundImage::array(&views, Access::ComputeShaderRead)),
+                ),
+                bind(
+                    1,
+                    Resource::StorageImage(BoundImage::single(&sum, Access::ComputeShaderWrite)?),
+                ),
             ],
         )?;
-        let pool = DescriptorPool::new(
-            device,
-            "pupil pool",
-            1,
-            &[vk::DescriptorPoolSize {
-                ty: si,
-                descriptor_count: 2,
-            }],
-        )?;
-        let set = pool.allocate(&set_layout)?;
-        let general = vk::ImageLayout::GENERAL;
-        descriptor::write_storage_image(device, set, 0, views.array_view, general);
-        descriptor::write_storage_image(device, set, 1, sum.layer_views[0], general);
+        let cs = vk::ShaderStageFlags::COMPUTE;
         let push = [vk::PushConstantRange {
             stage_flags: cs,
             offset: 0,
             size: std::mem::size_of::<Push>() as u32,
         }];
         let pipeline_layout =
-            PipelineLayout::new(device, "pupil pipeline layout", &[set_layout.raw], &push)?;
-        let shader = ShaderModule::from_registry(device, "pupil_accumulate.comp")?;
+            PipelineLayout::new(device, "pupil pipeline layout", &[bound.layout()], &push)?;
         let pipeline = Pipeline::compute(device, "pupil accumulate", &pipeline_layout, &shader)?;
         Ok(PupilPass {
-            scene: scene_pass,
-            pipeline,
-            layout: pipeline_layout,
-            _set_layout: set_layout,
-            _pool: pool,
-            set,
-            states,
-            pushes,
-            views,
-            _depth: depth,
-            sum,
+            work: PupilWork {
+                scene: scene_pass,
+                pipeline,
+                layout: pipeline_layout,
+                bound,
+                states,
+                pushes,
+                _depth: depth,
+                sum,
+                device: device.clone(),
+            },
             recorder: Recorder::new(device),
-            device: device.clone(),
         })
     }
 
+    /// Renders state `s` and reads its mean back: RGBA f32, row-major from
+    /// the top row, `extent` pixels.
+    pub fn render(&mut self, s: usize) -> Result<Vec<f32>> {
+        if s >= self.work.states.len() {
+            bail!("state {s} of {}", self.work.states.len());
+        }
+        self.recorder.submit_and_wait(self.work.steps(s))?;
+        let bytes = self.recorder.readback(&self.work.sum)?;
+        Ok(crate::gpu::buffer::f32s_from_bytes(&bytes))
+    }
+}
+
+impl PupilWork {
     /// State `s`'s steps: each multiview pass of its viewpoints, then its
     /// layers added into the sum.
     fn steps(&self, s: usize) -> Vec<Step<'_>> {
@@ -178,10 +188,7 @@ impl PupilPass {
             let push = self.pushes[k];
             steps.push(Step::new(
                 Some("pupil accumulate"),
-                vec![
-                    ImageUse::new(&self.views, Access::ComputeShaderRead),
-                    ImageUse::new(&self.sum, Access::ComputeShaderWrite),
-                ],
+                self.bound.uses(0),
                 move |cmd| {
                     self.record_accumulate(cmd, &push);
                     Ok(())
@@ -189,22 +196,6 @@ impl PupilPass {
             ));
         }
         steps
-    }
-
-    /// Renders state `s` and reads its mean back: RGBA f32, row-major from
-    /// the top row, `extent` pixels.
-    pub fn render(&mut self, s: usize) -> Result<Vec<f32>> {
-        if s >= self.states.len() {
-            bail!("state {s} of {}", self.states.len());
-        }
-        let mut recorder = std::mem::replace(&mut self.recorder, Recorder::new(&self.device));
-        let done = self
-            .device
-            .submit_and_wait(|cmd| recorder.record(cmd, None, self.steps(s)));
-        self.recorder = recorder;
-        done?;
-        let bytes = self.sum.readback_all(self.recorder.state(&self.sum))?;
-        Ok(crate::gpu::buffer::f32s_from_bytes(&bytes))
     }
 
     fn record_accumulate(&self, cmd: vk::CommandBuffer, push: &Push) {
@@ -216,7 +207,7 @@ impl PupilPass {
                 vk::PipelineBindPoint::COMPUTE,
                 self.layout.raw,
                 0,
-                &[self.set],
+                &[self.bound.set(0)],
                 &[],
             );
             d.cmd_push_constants(

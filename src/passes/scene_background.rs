@@ -2,6 +2,7 @@
 //! cleared into each layer before the scene is drawn over it.
 
 use crate::frame_plan::ViewLayout;
+use crate::gpu::recorder::ImageUse;
 use crate::gpu::{Device, Image};
 use crate::optics::StoredDepthFilter;
 use crate::scene::Scene;
@@ -37,16 +38,22 @@ pub fn background_layers(
     )
 }
 
-/// Clears each layer of `colour` (in TransferWrite) to its colour: a
-/// multiview pass has one clear value for all its views.
-pub fn record_clear(device: &Device, cmd: vk::CommandBuffer, colour: &Image, colours: &[[f32; 4]]) {
+/// Clears each layer of `colour` to its colour (`dst`: how the step that
+/// records it declared `colour`): a multiview pass has one clear value for
+/// all its views.
+pub fn record_clear(
+    device: &Device,
+    cmd: vk::CommandBuffer,
+    (colour, dst): (&Image, ImageUse),
+    colours: &[[f32; 4]],
+) {
     for (layer, c) in colours.iter().enumerate() {
         let value = vk::ClearColorValue { float32: *c };
         unsafe {
             device.raw.cmd_clear_color_image(
                 cmd,
-                colour.raw,
-                vk::ImageLayout::TRANSFER_DST_OPTIMAL,
+                dst.image,
+                dst.layout(),
                 &value,
                 &[colour.layers_range(layer as u32, 1)],
             )

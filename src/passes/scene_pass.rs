@@ -10,7 +10,7 @@ use super::scene_geometry::SceneGeometry;
 use super::scene_objects::SceneObjects;
 use super::scene_textures::SceneTextures;
 use crate::frame_plan::ViewLayout;
-use crate::gpu::descriptor::{self, DescriptorPool, DescriptorSetLayout};
+use crate::gpu::bound_set::{bind, BoundSets, Resource};
 use crate::gpu::image::ImageView;
 use crate::gpu::recorder::{ImageUse, Step};
 use crate::gpu::{
@@ -69,10 +69,8 @@ pub struct ScenePass {
     layout: PipelineLayout,
     /// Only with the texture path.
     textures: Option<SceneTextures>,
-    _set_layout: DescriptorSetLayout,
-    _pool: DescriptorPool,
-    /// One per frame slot (each binds that slot's object buffer).
-    sets: Vec<vk::DescriptorSet>,
+    /// Set 0, one per frame slot (each binds that slot's object buffer).
+    bound: BoundSets,
     geometry: SceneGeometry,
     objects: SceneObjects,
     _views: Buffer,
@@ -196,22 +194,29 @@ impl ScenePass {
         let filter_buf =
             Buffer::with_data(device, "scene depth filter", bytes_of(&filter_gpu), storage)?;
 
-        let (set_layout, pool, sets) = Self::descriptors(
-            device,
-            &geometry,
-            &objects,
-            &views_buf,
-            &lighting_buf,
-            &filter_buf,
-        )?;
         let (variant, defines) = variant_of(scene);
+        let vs = ShaderModule::from_registry_with(device, "scene.vert", &defines)?;
+        let fs = ShaderModule::from_registry_with(device, "scene.frag", &defines)?;
+        // Set 0: one per frame slot, each with that slot's objects.
+        let sets: Vec<_> = (0..objects.slots())
+            .map(|slot| {
+                vec![
+                    bind(0, Resource::Buffer(&geometry.vertices)),
+                    bind(1, Resource::Buffer(&views_buf)),
+                    bind(2, Resource::Buffer(objects.buffer(slot))),
+                    bind(3, Resource::Buffer(&lighting_buf)),
+                    bind(4, Resource::Buffer(&filter_buf)),
+                ]
+            })
+            .collect();
+        let bound = BoundSets::new(device, "scene", 0, &[&vs, &fs], &sets)?;
         let textures = if variant.textures {
-            Some(SceneTextures::new(device, &scene.textures)?)
+            Some(SceneTextures::new(device, &fs, &scene.textures)?)
         } else {
             None
         };
-        let mut set_layouts = vec![set_layout.raw];
-        set_layouts.extend(textures.as_ref().map(|t| t.set_layout.raw));
+        let mut set_layouts = vec![bound.layout()];
+        set_layouts.extend(textures.as_ref().map(|t| t.bound.layout()));
         let push = [vk::PushConstantRange {
             stage_flags: vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT,
             offset: 0,
@@ -223,7 +228,7 @@ impl ScenePass {
             device,
             layout,
             &pipeline_layout,
-            &defines,
+            [&vs, &fs],
             [colour.desc.format, depth.desc.format],
         )?;
         let mut colour_views = Vec::new();
@@ -237,9 +242,7 @@ impl ScenePass {
             pipelines,
             layout: pipeline_layout,
             textures,
-            _set_layout: set_layout,
-            _pool: pool,
-            sets,
+            bound,
             geometry,
             objects,
             _views: views_buf,
@@ -269,72 +272,14 @@ impl ScenePass {
         })
     }
 
-    /// Set 0: vertices, views, objects (one set per frame slot), lighting, filter.
-    fn descriptors(
-        device: &Arc<Device>,
-        geometry: &SceneGeometry,
-        objects: &SceneObjects,
-        views: &Buffer,
-        lighting: &Buffer,
-        filter: &Buffer,
-    ) -> Result<(DescriptorSetLayout, DescriptorPool, Vec<vk::DescriptorSet>)> {
-        let vf = vk::ShaderStageFlags::VERTEX | vk::ShaderStageFlags::FRAGMENT;
-        let sb = vk::DescriptorType::STORAGE_BUFFER;
-        let ub = vk::DescriptorType::UNIFORM_BUFFER;
-        let set_layout = DescriptorSetLayout::new(
-            device,
-            "scene set layout",
-            &[
-                descriptor::binding(0, sb, vf),
-                descriptor::binding(1, sb, vf),
-                descriptor::binding(2, sb, vf),
-                descriptor::binding(3, ub, vf),
-                descriptor::binding(4, sb, vf),
-            ],
-        )?;
-        let n = objects.slots() as u32;
-        let pool = DescriptorPool::new(
-            device,
-            "scene pool",
-            n,
-            &[
-                vk::DescriptorPoolSize {
-                    ty: sb,
-                    descriptor_count: 4 * n,
-                },
-                vk::DescriptorPoolSize {
-                    ty: ub,
-                    descriptor_count: n,
-                },
-            ],
-        )?;
-        let mut sets = Vec::new();
-        for slot in 0..objects.slots() {
-            let set = pool.allocate(&set_layout)?;
-            for (binding, buf) in [
-                (0, &geometry.vertices),
-                (1, views),
-                (2, objects.buffer(slot)),
-                (4, filter),
-            ] {
-                descriptor::write_buffer(device, set, binding, sb, buf.raw);
-            }
-            descriptor::write_buffer(device, set, 3, ub, lighting.raw);
-            sets.push(set);
-        }
-        Ok((set_layout, pool, sets))
-    }
-
     /// One pipeline per distinct view count of the multiview passes.
     fn pipelines(
         device: &Arc<Device>,
         layout: &ViewLayout,
         pipeline_layout: &PipelineLayout,
-        defines: &[(&str, &str)],
+        [vs, fs]: [&ShaderModule; 2],
         [colour_format, depth_format]: [vk::Format; 2],
     ) -> Result<BTreeMap<u32, Pipeline>> {
-        let vs = ShaderModule::from_registry_with(device, "scene.vert", defines)?;
-        let fs = ShaderModule::from_registry_with(device, "scene.frag", defines)?;
         let mut pipelines = BTreeMap::new();
         for r in &layout.passes {
             let count = r.len() as u32;
@@ -346,8 +291,8 @@ impl ScenePass {
                 &format!("scene pipeline ({count} views)"),
                 pipeline_layout,
                 &GraphicsDesc {
-                    vertex: &vs,
-                    fragment: &fs,
+                    vertex: vs,
+                    fragment: fs,
                     color_formats: &[colour_format],
                     depth_format: Some(depth_format),
                     view_mask: (1u32 << count) - 1,
@@ -401,56 +346,40 @@ impl ScenePass {
     /// background is not black), then the multiview passes, which clear
     /// depth to 0 (infinity) and colour to black unless the background was.
     pub fn steps(&self, slot: usize) -> Vec<Step<'_>> {
-        let mut steps = Vec::new();
-        if let Some(bg) = &self.background {
-            steps.push(Step::new(
-                Some("scene"),
-                vec![ImageUse::new(&self.colour, Access::TransferWrite)],
-                move |cmd| {
-                    record_clear(&self.device, cmd, &self.colour, bg);
-                    Ok(())
-                },
-            ));
-        }
-        steps.push(Step::new(
-            Some("scene"),
-            vec![
-                ImageUse::new(&self.colour, Access::ColorAttachmentWrite),
-                ImageUse::new(&self.depth, Access::DepthAttachmentWrite),
-            ],
-            move |cmd| self.record(cmd, slot),
-        ));
-        steps
+        self.steps_of(slot, 0..self.passes.len(), self.background.as_deref())
     }
 
     /// Multiview pass `k` alone, with its background clear, into the first
     /// layers (built by [`Self::reusing_layers`]).
     pub fn pass_steps(&self, slot: usize, k: usize) -> Vec<Step<'_>> {
-        let mut steps = Vec::new();
         let r = self.passes[k].clone();
-        if let Some(bg) = &self.background {
-            steps.push(Step::new(
-                Some("scene"),
-                vec![ImageUse::new(&self.colour, Access::TransferWrite)],
-                move |cmd| {
-                    record_clear(&self.device, cmd, &self.colour, &bg[r]);
-                    Ok(())
-                },
-            ));
-        }
-        steps.push(Step::new(
-            Some("scene"),
-            vec![
-                ImageUse::new(&self.colour, Access::ColorAttachmentWrite),
-                ImageUse::new(&self.depth, Access::DepthAttachmentWrite),
-            ],
-            move |cmd| self.record_passes(cmd, slot, k..k + 1),
-        ));
-        steps
+        let background = self.background.as_ref().map(|bg| &bg[r]);
+        self.steps_of(slot, k..k + 1, background)
     }
 
-    fn record(&self, cmd: vk::CommandBuffer, slot: usize) -> Result<()> {
-        self.record_passes(cmd, slot, 0..self.passes.len())
+    /// Multiview passes `which`, after clearing the first layers to `background`.
+    fn steps_of<'a>(
+        &'a self,
+        slot: usize,
+        which: Range<usize>,
+        background: Option<&'a [[f32; 4]]>,
+    ) -> Vec<Step<'a>> {
+        let mut steps = Vec::new();
+        if let Some(bg) = background {
+            let dst = ImageUse::new(&self.colour, Access::TransferWrite);
+            steps.push(Step::new(Some("scene"), vec![dst], move |cmd| {
+                record_clear(&self.device, cmd, (&self.colour, dst), bg);
+                Ok(())
+            }));
+        }
+        let attachments = [
+            ImageUse::new(&self.colour, Access::ColorAttachmentWrite),
+            ImageUse::new(&self.depth, Access::DepthAttachmentWrite),
+        ];
+        steps.push(Step::new(Some("scene"), attachments.to_vec(), move |cmd| {
+            self.record_passes(cmd, slot, which, attachments)
+        }));
+        steps
     }
 
     fn record_passes(
@@ -458,6 +387,7 @@ impl ScenePass {
         cmd: vk::CommandBuffer,
         slot: usize,
         which: Range<usize>,
+        [colour_use, depth_use]: [ImageUse; 2],
     ) -> Result<()> {
         let d = &self.device.raw;
         let load = if self.background.is_some() {
@@ -465,7 +395,7 @@ impl ScenePass {
         } else {
             vk::AttachmentLoadOp::CLEAR
         };
-        let set = self.sets[slot];
+        let set = self.bound.set(slot);
         for (k, r) in self.passes.iter().enumerate() {
             if !which.contains(&k) {
                 continue;
@@ -473,7 +403,7 @@ impl ScenePass {
             let count = r.len() as u32;
             let colour = [vk::RenderingAttachmentInfo::default()
                 .image_view(self.colour_views[k].raw)
-                .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+                .image_layout(colour_use.layout())
                 .load_op(load)
                 .store_op(vk::AttachmentStoreOp::STORE)
                 .clear_value(vk::ClearValue {
@@ -483,7 +413,7 @@ impl ScenePass {
                 })];
             let depth = vk::RenderingAttachmentInfo::default()
                 .image_view(self.depth_views[k].raw)
-                .image_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL)
+                .image_layout(depth_use.layout())
                 .load_op(vk::AttachmentLoadOp::CLEAR)
                 .store_op(vk::AttachmentStoreOp::STORE)
                 .clear_value(vk::ClearValue {

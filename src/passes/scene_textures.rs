@@ -8,26 +8,35 @@
 //! codes), too much for calibrated radiance. Filtering then happens in linear
 //! light, as with an sRGB format.
 
-use crate::gpu::descriptor::{self, DescriptorPool, DescriptorSetLayout};
-use crate::gpu::{Access, Device, Image, ImageDesc, Sampler};
+use crate::gpu::bound_set::{bind, BoundImage, BoundSets, Resource};
+use crate::gpu::recorder::Recorder;
+use crate::gpu::{Access, Device, Image, ImageDesc, Sampler, ShaderModule};
 use crate::scene::texture::srgb_to_linear;
 use crate::scene::Texture;
 use anyhow::{Context, Result};
 use ash::vk;
 use std::sync::Arc;
 
+/// How the fragment shader reads a map: uploaded into this once, never
+/// written after.
+const MAP: Access = Access::FragmentShaderRead;
+
 pub struct SceneTextures {
-    sets: Vec<vk::DescriptorSet>,
-    _pool: DescriptorPool,
-    pub set_layout: DescriptorSetLayout,
+    /// Set 1 of the scene pipeline, one per map.
+    pub bound: BoundSets,
     _sampler: Sampler,
-    images: Vec<Image>,
+    images: Vec<Arc<Image>>,
 }
 
 impl SceneTextures {
     /// Uploads every map. With none (a scene that declares textures but has
     /// no map), one white texel, so the shader's set is still valid.
-    pub fn new(device: &Arc<Device>, textures: &[Texture]) -> Result<Self> {
+    /// `fragment`: the scene's fragment shader (its set 1 is checked).
+    pub fn new(
+        device: &Arc<Device>,
+        fragment: &ShaderModule,
+        textures: &[Texture],
+    ) -> Result<Self> {
         let white;
         let textures = if textures.is_empty() {
             white = [Texture {
@@ -41,9 +50,10 @@ impl SceneTextures {
             textures
         };
         let mut images = Vec::new();
+        let mut recorder = Recorder::new(device);
         for t in textures {
             let name = format!("texture {}", t.source.display());
-            let image = Image::new(
+            let image = Arc::new(Image::new(
                 device,
                 &name,
                 ImageDesc {
@@ -53,46 +63,23 @@ impl SceneTextures {
                     format: vk::Format::R16G16B16A16_SFLOAT,
                     usage: vk::ImageUsageFlags::SAMPLED | vk::ImageUsageFlags::TRANSFER_DST,
                 },
-            )?;
-            image
-                .upload(&linear_rgba16f(t), Access::FragmentShaderRead)
+            )?);
+            recorder
+                .upload(&image, &linear_rgba16f(t), MAP)
                 .with_context(|| format!("uploading {name}"))?;
             images.push(image);
         }
         let sampler = Sampler::linear_repeat(device, "scene texture sampler")?;
-        let ty = vk::DescriptorType::COMBINED_IMAGE_SAMPLER;
-        let set_layout = DescriptorSetLayout::new(
-            device,
-            "scene texture set layout",
-            &[descriptor::binding(0, ty, vk::ShaderStageFlags::FRAGMENT)],
-        )?;
-        let count = images.len() as u32;
-        let pool = DescriptorPool::new(
-            device,
-            "scene texture pool",
-            count,
-            &[vk::DescriptorPoolSize {
-                ty,
-                descriptor_count: count,
-            }],
-        )?;
-        let mut sets = Vec::new();
-        for image in &images {
-            let set = pool.allocate(&set_layout)?;
-            descriptor::write_sampled_image(
-                device,
-                set,
-                0,
-                image.layer_views[0],
-                sampler.raw,
-                vk::ImageLayout::SHADER_READ_ONLY_OPTIMAL,
-            );
-            sets.push(set);
-        }
+        let sets = images
+            .iter()
+            .map(|image| {
+                let map = BoundImage::single(image, MAP)?.immutable();
+                Ok(vec![bind(0, Resource::Sampled(map, &sampler))])
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let bound = BoundSets::new(device, "scene textures", 1, &[fragment], &sets)?;
         Ok(SceneTextures {
-            sets,
-            _pool: pool,
-            set_layout,
+            bound,
             _sampler: sampler,
             images,
         })
@@ -101,7 +88,8 @@ impl SceneTextures {
     /// The set to bind for a draw: its map's, or any (the shader does not
     /// sample for an object without a map).
     pub fn set(&self, texture: Option<usize>) -> vk::DescriptorSet {
-        self.sets[texture.unwrap_or(0).min(self.sets.len() - 1)]
+        self.bound
+            .set(texture.unwrap_or(0).min(self.bound.len() - 1))
     }
 
     /// Images uploaded (a white texel counts when the scene has no map).

@@ -8,6 +8,7 @@ use super::filter_params::DepthFilterGpu;
 use super::scene_objects::ObjectGpu;
 use crate::frame_plan::TileParams;
 use crate::gpu::shader::compile_registered;
+use crate::gpu::shader_bindings::without_execution_mode_ids;
 use crate::scene::Vertex;
 use rspirv::dr::{Instruction, Module, Operand};
 use rspirv::spirv::{Decoration, Op};
@@ -158,25 +159,6 @@ impl Types {
             .expect("a runtime array of the struct");
         self.array_strides[array]
     }
-}
-
-/// The module without its OpExecutionModeId instructions: glslang 12 states a
-/// compute shader's local size with one (LocalSizeId, SPIR-V 1.6), which
-/// rspirv 0.13's loader refuses as detached; layouts do not depend on it.
-fn without_execution_mode_ids(words: &[u32]) -> Vec<u32> {
-    const OP_EXECUTION_MODE_ID: u32 = 331;
-    const HEADER_WORDS: usize = 5;
-    let mut out = words[..HEADER_WORDS.min(words.len())].to_vec();
-    let mut at = HEADER_WORDS;
-    while at < words.len() {
-        let count = (words[at] >> 16) as usize;
-        let end = (at + count.max(1)).min(words.len());
-        if words[at] & 0xffff != OP_EXECUTION_MODE_ID {
-            out.extend_from_slice(&words[at..end]);
-        }
-        at = end;
-    }
-    out
 }
 
 fn types(shader: &str) -> Types {

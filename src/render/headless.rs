@@ -42,7 +42,7 @@ pub fn render_frames(r: &mut Renderer, frames: usize) -> Result<Rendered> {
 }
 
 /// The last frame `r` rendered, read back, with the `times` of the frames.
-pub fn read_back(r: &Renderer, times: Vec<FrameTimes>) -> Result<Rendered> {
+pub fn read_back(r: &mut Renderer, times: Vec<FrameTimes>) -> Result<Rendered> {
     let info = r.device().info();
     Ok(Rendered {
         device_name: info.name.clone(),

@@ -338,9 +338,7 @@ impl Renderer {
             slots: in_flight,
         };
         let mut recorder = Recorder::new(device);
-        device.submit_and_wait(|cmd| {
-            recorder.record(cmd, None, vec![clear_display_step(device, &display)])
-        })?;
+        recorder.submit_and_wait(vec![clear_display_step(device, &display)])?;
         Ok(Renderer {
             scene: scene_pass,
             more_scenes: Vec::new(),
@@ -521,9 +519,8 @@ impl Renderer {
         };
         // Nothing in flight may still read the layers being replaced.
         self.ring.wait_all()?;
-        self.colour.upload(&bytes, Access::ShaderRead)?;
-        self.recorder.adopt(&self.colour, Access::ShaderRead);
-        Ok(())
+        self.recorder
+            .upload(&self.colour, &bytes, Access::ShaderRead)
     }
 
     /// Replaces the layers with `layers` (e.g. a decomposition's, same
@@ -552,10 +549,10 @@ impl Renderer {
     }
 
     /// The weighted layers of the last frame, linear RGBA.
-    pub fn read_layers(&self) -> Result<Layers> {
+    pub fn read_layers(&mut self) -> Result<Layers> {
         let bytes = self
-            .colour
-            .readback_all(self.recorder.state(&self.colour))
+            .recorder
+            .readback(&self.colour)
             .context("reading the layers back")?;
         let extent = self.layout.extent;
         Ok(match self.options.layer_format {
@@ -565,10 +562,10 @@ impl Renderer {
     }
 
     /// The stored depth of every layer (reversed Z: D * near_clip).
-    pub fn read_depth(&self) -> Result<Vec<f32>> {
+    pub fn read_depth(&mut self) -> Result<Vec<f32>> {
         let bytes = self
-            .depth
-            .readback_all(self.recorder.state(&self.depth))
+            .recorder
+            .readback(&self.depth)
             .context("reading depth back")?;
         Ok(crate::gpu::buffer::f32s_from_bytes(&bytes))
     }
@@ -632,10 +629,10 @@ impl Renderer {
     }
 
     /// The monitor image of the last frame: RGB codes, row-major.
-    pub fn read_display(&self) -> Result<Vec<[u16; 3]>> {
+    pub fn read_display(&mut self) -> Result<Vec<[u16; 3]>> {
         let bytes = self
-            .display
-            .readback_all(self.recorder.state(&self.display))
+            .recorder
+            .readback(&self.display)
             .context("reading the display image back")?;
         Ok(self.display_format.decode(&bytes, self.max_code))
     }

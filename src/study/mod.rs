@@ -618,7 +618,7 @@ pub fn run(scenes: &[StudyScene], base: &Calibration, o: &StudyOptions) -> Resul
             let mut r =
                 Renderer::new(&device, &cal, &scene.scene, options(&cfg)).with_context(what)?;
             let times = timed_frames(&mut r, 0, 1, || {}).with_context(what)?;
-            let rendered = read_back(&r, times).with_context(what)?;
+            let rendered = read_back(&mut r, times).with_context(what)?;
             ctx.check_validation().with_context(what)?;
             let dir = scratch.0.join(format!("{si}-depths"));
             write_outputs(&dir, &cal, &scene.scene, &options(&cfg), &rendered)?;
@@ -657,7 +657,7 @@ pub fn run(scenes: &[StudyScene], base: &Calibration, o: &StudyOptions) -> Resul
                 let mut r =
                     Renderer::new(&device, &cal, &scene.scene, options(cfg)).with_context(what)?;
                 let times = timed_frames(&mut r, o.warmup, o.frames, || {}).with_context(what)?;
-                let rendered = read_back(&r, times).with_context(what)?;
+                let rendered = read_back(&mut r, times).with_context(what)?;
                 ctx.check_validation().with_context(what)?;
                 let t = timing(&rendered.times);
                 let dir = if cfg == &reference {

@@ -5,8 +5,8 @@ use std::sync::Arc;
 
 use anyhow::{ensure, Context, Result};
 use ash::vk;
+use dioptra::gpu::bound_set::{bind, BoundImage, BoundSets, Resource};
 use dioptra::gpu::buffer::{as_bytes, f32s_from_bytes};
-use dioptra::gpu::descriptor::{self, DescriptorPool, DescriptorSetLayout};
 use dioptra::gpu::image::f16_to_f32;
 use dioptra::gpu::pipeline::set_viewport_scissor;
 use dioptra::gpu::recorder::{ImageUse, Recorder, Step};
@@ -124,36 +124,16 @@ pub fn run_multiview(device: &Arc<Device>) -> Result<()> {
         vk::BufferUsageFlags::UNIFORM_BUFFER,
     )?;
 
-    let set_layout = DescriptorSetLayout::new(
-        device,
-        "multiview set layout",
-        &[descriptor::binding(
-            0,
-            vk::DescriptorType::UNIFORM_BUFFER,
-            vk::ShaderStageFlags::VERTEX,
-        )],
-    )?;
-    let pool = DescriptorPool::new(
-        device,
-        "multiview pool",
-        1,
-        &[vk::DescriptorPoolSize {
-            ty: vk::DescriptorType::UNIFORM_BUFFER,
-            descriptor_count: 1,
-        }],
-    )?;
-    let set = pool.allocate(&set_layout)?;
-    descriptor::write_buffer(
-        device,
-        set,
-        0,
-        vk::DescriptorType::UNIFORM_BUFFER,
-        views.raw,
-    );
-
-    let layout = PipelineLayout::new(device, "multiview layout", &[set_layout.raw], &[])?;
     let vs = ShaderModule::from_registry(device, "multiview_triangle.vert")?;
     let fs = ShaderModule::from_registry(device, "multiview_triangle.frag")?;
+    let bound = BoundSets::one(
+        device,
+        "multiview",
+        0,
+        &[&vs, &fs],
+        vec![bind(0, Resource::Buffer(&views))],
+    )?;
+    let layout = PipelineLayout::new(device, "multiview layout", &[bound.layout()], &[])?;
     let pipeline = Pipeline::graphics(
         device,
         "multiview triangle",
@@ -171,21 +151,21 @@ pub fn run_multiview(device: &Arc<Device>) -> Result<()> {
     )?;
     let mut profiler = Profiler::new(device, 4)?;
 
+    let mut rec = Recorder::new(device);
+    let color_use = ImageUse::new(&color, Access::ColorAttachmentWrite);
+    let depth_use = ImageUse::new(&depth, Access::DepthAttachmentWrite);
     device.submit_and_wait(|cmd| {
         profiler.begin_frame(cmd);
         // Timestamps outside the render pass: inside, each takes one query per view.
         profiler.begin(cmd, "multiview")?;
-        Recorder::new(device).record(
+        rec.record(
             cmd,
             None,
-            vec![Step::transition(vec![
-                ImageUse::new(&color, Access::ColorAttachmentWrite),
-                ImageUse::new(&depth, Access::DepthAttachmentWrite),
-            ])],
+            vec![Step::transition(vec![color_use, depth_use])],
         )?;
         let color_att = [vk::RenderingAttachmentInfo::default()
             .image_view(color.array_view)
-            .image_layout(vk::ImageLayout::COLOR_ATTACHMENT_OPTIMAL)
+            .image_layout(color_use.layout())
             .load_op(vk::AttachmentLoadOp::CLEAR)
             .store_op(vk::AttachmentStoreOp::STORE)
             .clear_value(vk::ClearValue {
@@ -193,7 +173,7 @@ pub fn run_multiview(device: &Arc<Device>) -> Result<()> {
             })];
         let depth_att = vk::RenderingAttachmentInfo::default()
             .image_view(depth.array_view)
-            .image_layout(vk::ImageLayout::DEPTH_STENCIL_ATTACHMENT_OPTIMAL)
+            .image_layout(depth_use.layout())
             .load_op(vk::AttachmentLoadOp::CLEAR)
             .store_op(vk::AttachmentStoreOp::STORE)
             .clear_value(vk::ClearValue {
@@ -221,7 +201,7 @@ pub fn run_multiview(device: &Arc<Device>) -> Result<()> {
                 vk::PipelineBindPoint::GRAPHICS,
                 layout.raw,
                 0,
-                &[set],
+                &[bound.set(0)],
                 &[],
             );
             set_viewport_scissor(device, cmd, color.extent());
@@ -235,8 +215,8 @@ pub fn run_multiview(device: &Arc<Device>) -> Result<()> {
     eprintln!("multiview pass: {:.3} ms", timings[0].ms);
     ensure!(timings[0].ms > 0.0, "timestamp delta should be positive");
 
-    let colors = color.readback_all(Access::ColorAttachmentWrite)?;
-    let depths = f32s_from_bytes(&depth.readback_all(Access::DepthAttachmentWrite)?);
+    let colors = rec.readback(&color)?;
+    let depths = f32s_from_bytes(&rec.readback(&depth)?);
     let texel = |layer: u32, (x, y): (u32, u32)| -> [f32; 4] {
         let idx = ((layer * MV_HEIGHT + y) * MV_WIDTH + x) as usize * 8;
         let mut out = [0.0; 4];
@@ -303,7 +283,7 @@ pub fn run_compute(device: &Arc<Device>) -> Result<()> {
         format: vk::Format::R32G32B32A32_SFLOAT,
         usage,
     };
-    let src = Image::new(
+    let src = Arc::new(Image::new(
         device,
         "compute src",
         desc(
@@ -311,12 +291,12 @@ pub fn run_compute(device: &Arc<Device>) -> Result<()> {
                 | vk::ImageUsageFlags::TRANSFER_DST
                 | vk::ImageUsageFlags::TRANSFER_SRC,
         ),
-    )?;
-    let dst = Image::new(
+    )?);
+    let dst = Arc::new(Image::new(
         device,
         "compute dst",
         desc(vk::ImageUsageFlags::STORAGE | vk::ImageUsageFlags::TRANSFER_SRC),
-    )?;
+    )?);
     let mut input = Vec::new();
     for l in 0..CS_LAYERS {
         for y in 0..CS_HEIGHT {
@@ -325,51 +305,32 @@ pub fn run_compute(device: &Arc<Device>) -> Result<()> {
             }
         }
     }
-    src.upload(as_bytes(&input), Access::ComputeShaderRead)?;
-
-    let set_layout = DescriptorSetLayout::new(
+    let mut rec = Recorder::new(device);
+    rec.upload(&src, as_bytes(&input), Access::ComputeShaderRead)?;
+    let cs = ShaderModule::from_registry(device, "layer_remap.comp")?;
+    let bound = BoundSets::one(
         device,
-        "remap set layout",
-        &[
-            descriptor::binding(
+        "remap",
+        0,
+        &[&cs],
+        vec![
+            bind(
                 0,
-                vk::DescriptorType::STORAGE_IMAGE,
-                vk::ShaderStageFlags::COMPUTE,
+                Resource::StorageImage(BoundImage::array(&src, Access::ComputeShaderRead)),
             ),
-            descriptor::binding(
+            bind(
                 1,
-                vk::DescriptorType::STORAGE_IMAGE,
-                vk::ShaderStageFlags::COMPUTE,
+                Resource::StorageImage(BoundImage::array(&dst, Access::ComputeShaderWrite)),
             ),
         ],
     )?;
-    let pool = DescriptorPool::new(
-        device,
-        "remap pool",
-        1,
-        &[vk::DescriptorPoolSize {
-            ty: vk::DescriptorType::STORAGE_IMAGE,
-            descriptor_count: 2,
-        }],
-    )?;
-    let set = pool.allocate(&set_layout)?;
-    descriptor::write_storage_image(device, set, 0, src.array_view, vk::ImageLayout::GENERAL);
-    descriptor::write_storage_image(device, set, 1, dst.array_view, vk::ImageLayout::GENERAL);
-    let layout = PipelineLayout::new(device, "remap layout", &[set_layout.raw], &[])?;
-    let cs = ShaderModule::from_registry(device, "layer_remap.comp")?;
+    let layout = PipelineLayout::new(device, "remap layout", &[bound.layout()], &[])?;
     let pipeline = Pipeline::compute(device, "layer remap", &layout, &cs)?;
     let mut profiler = Profiler::new(device, 2)?;
 
     device.submit_and_wait(|cmd| {
         profiler.begin_frame(cmd);
-        Recorder::new(device).record(
-            cmd,
-            None,
-            vec![Step::transition(vec![ImageUse::new(
-                &dst,
-                Access::ComputeShaderWrite,
-            )])],
-        )?;
+        rec.record(cmd, None, vec![Step::transition(bound.uses(0))])?;
         profiler.begin(cmd, "layer remap")?;
         unsafe {
             device
@@ -380,7 +341,7 @@ pub fn run_compute(device: &Arc<Device>) -> Result<()> {
                 vk::PipelineBindPoint::COMPUTE,
                 layout.raw,
                 0,
-                &[set],
+                &[bound.set(0)],
                 &[],
             );
             device
@@ -397,7 +358,7 @@ pub fn run_compute(device: &Arc<Device>) -> Result<()> {
         "odd timing {timings:?}"
     );
 
-    let out = f32s_from_bytes(&dst.readback_all(Access::ComputeShaderWrite)?);
+    let out = f32s_from_bytes(&rec.readback(&dst)?);
     ensure!(out.len() == (CS_WIDTH * CS_HEIGHT * CS_LAYERS * 4) as usize);
     for l in 0..CS_LAYERS {
         for y in 0..CS_HEIGHT {
@@ -414,7 +375,7 @@ pub fn run_compute(device: &Arc<Device>) -> Result<()> {
     }
 
     // Single-layer readback of the source goes through the same staging path.
-    let layer1 = f32s_from_bytes(&src.readback_layer(1, Access::ComputeShaderRead)?);
+    let layer1 = f32s_from_bytes(&rec.readback_layer(&src, 1)?);
     ensure!(
         layer1[..4] == input_texel(0, 0, 1),
         "layer readback mismatch"
