@@ -23,9 +23,7 @@ use crate::sim::accuracy::{supersampled_blur, ErrorAccumulator, ErrorStats};
 use crate::sim::eye_stack;
 use crate::sim::frequency::luminance_f32;
 use crate::sim::retina::{self, Engine, RetinaOptions, SkipTiming};
-use crate::sim::spectral::{
-    blur_px, max_blur_px, plan_for, Channels, SpectralEye, SpectralReference,
-};
+use crate::sim::spectral::{blur_px, Channels, SpectralEye};
 use crate::sim::stack::{
     accommodation_states, load_reference, reference_retinal, run_stack, slices, StackOptions,
     StackReport,
@@ -236,10 +234,8 @@ pub fn compare(scene: &str, dir: &Path, states: usize, out: &Path) -> Result<Com
         .collect();
     let mut display = Vec::new();
     // Frequency engine, luminance and RGB.
-    let mut ds = planes_d.clone();
-    ds.extend(&sl.diopters);
     let t0 = Instant::now();
-    let plan = plan_for(&g, max_blur_px(&g, pupil_m, &ds, &states_d));
+    let plan = sl.plan_with(&g, pupil_m, &planes_d, &states_d);
     let plan_ms = t0.elapsed().as_secs_f64() * 1e3;
     for channels in [Channels::Luminance, Channels::Rgb] {
         let eye = SpectralEye::new(&stack, plan.clone(), channels, None);
@@ -305,14 +301,7 @@ pub fn compare(scene: &str, dir: &Path, states: usize, out: &Path) -> Result<Com
         Err(e) => format!("not run: {e}"),
     };
     // The depth-aware reference by both engines.
-    let sref = SpectralReference::new(
-        &reference.image,
-        &sl.diopters,
-        &sl.of_pixel,
-        &g,
-        plan.clone(),
-        Channels::Luminance,
-    );
+    let sref = reference.spectral(&sl, &g, plan.clone(), Channels::Luminance);
     let mut fms = Vec::new();
     let mut sms = Vec::new();
     for &a in &states_d {

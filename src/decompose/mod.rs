@@ -49,20 +49,33 @@ pub struct Iteration {
     pub total_ms: f64,
 }
 
-/// The mean squared error of `model` against `targets`, in f64.
+/// Pixels per partial sum of [`mse`].
+const MSE_CHUNK: usize = 4096;
+
+/// The mean squared error of `model` against `targets`, in f64, the same
+/// to the last bit on every run.
 pub fn mse(model: &Images, targets: &Images, weights: &[f64]) -> f64 {
     let mut total = 0.0;
     let mut count = 0usize;
     for ((m, t), &w) in model.iter().zip(targets).zip(weights) {
         for (mc, tc) in m.iter().zip(t) {
-            let s: f64 = mc
-                .par_iter()
-                .zip(tc)
-                .map(|(&a, &b)| {
-                    let d = (a - b) as f64;
-                    d * d
+            // Fixed chunks summed in order: rayon's own sum splits where its
+            // threads happen to steal, so the f64 rounding (and a run's
+            // accepted steps) would differ from run to run.
+            let parts: Vec<f64> = mc
+                .par_chunks(MSE_CHUNK)
+                .zip(tc.par_chunks(MSE_CHUNK))
+                .map(|(a, b)| {
+                    a.iter()
+                        .zip(b)
+                        .map(|(&a, &b)| {
+                            let d = (a - b) as f64;
+                            d * d
+                        })
+                        .sum::<f64>()
                 })
-                .sum();
+                .collect();
+            let s: f64 = parts.iter().sum();
             total += w * s;
             count = mc.len();
         }

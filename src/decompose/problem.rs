@@ -11,7 +11,7 @@ use crate::render::output::{png_rgb16, OutputSet};
 use crate::sim::blur::Rgb;
 use crate::sim::eye_stack::{load_eye, read_png_linear, AngularGrid};
 use crate::sim::resampler::Resampler;
-use crate::sim::spectral::{max_blur_px, plan_for, Channels, SpectralReference};
+use crate::sim::spectral::{max_blur_px, plan_for, Channels};
 use crate::sim::stack::{accommodation_states, load_reference, slices};
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
@@ -242,17 +242,8 @@ pub fn eye_problem_with(
         None => {
             let reference = load_reference(&source, cal, eye, &stack)?;
             let sl = slices(&reference.depth_d, o.max_slices);
-            let mut ds = planes_d.clone();
-            ds.extend(&sl.diopters);
-            let plan = plan_for(&g, max_blur_px(&g, pupil_m, &ds, &states_d));
-            let sref = SpectralReference::new(
-                &reference.image,
-                &sl.diopters,
-                &sl.of_pixel,
-                &g,
-                plan.clone(),
-                Channels::Rgb,
-            );
+            let plan = sl.plan_with(&g, pupil_m, &planes_d, &states_d);
+            let sref = reference.spectral(&sl, &g, plan.clone(), Channels::Rgb);
             let t = states_d.iter().map(|&a| sref.retinal(pupil_m, a)).collect();
             (t, plan)
         }

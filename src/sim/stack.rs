@@ -125,6 +125,36 @@ pub struct Slices {
     pub of_pixel: Vec<u16>,
 }
 
+impl Slices {
+    /// A plan padded for the largest blur of the display's planes or these
+    /// slices at any of `states_d`: the one plan the planes' spectra and the
+    /// reference's share (the study, `bench simulate`, the decomposition).
+    pub fn plan_with(
+        &self,
+        g: &AngularGrid,
+        pupil_m: f64,
+        planes_d: &[f64],
+        states_d: &[f64],
+    ) -> std::sync::Arc<crate::sim::frequency::Plan> {
+        let mut ds = planes_d.to_vec();
+        ds.extend(&self.diopters);
+        plan_for(g, max_blur_px(g, pupil_m, &ds, states_d))
+    }
+}
+
+impl Reference {
+    /// The reference cut into `sl`'s slices, as spectra on `plan`.
+    pub fn spectral(
+        &self,
+        sl: &Slices,
+        g: &AngularGrid,
+        plan: std::sync::Arc<crate::sim::frequency::Plan>,
+        channels: Channels,
+    ) -> SpectralReference {
+        SpectralReference::new(&self.image, &sl.diopters, &sl.of_pixel, g, plan, channels)
+    }
+}
+
 pub fn slices(depth_d: &[f32], max_slices: usize) -> Slices {
     let max_slices = max_slices.clamp(1, 1000);
     let mut distinct: Vec<u32> = depth_d
@@ -688,19 +718,9 @@ pub fn run_stack_against(
     }
     // The frequency engine: luminance alone, since only Y is scored.
     let spectral = (o.engine == Engine::Frequency).then(|| {
-        let mut ds = planes_d.clone();
-        ds.extend(&sl.diopters);
-        let plan = plan_for(&g, max_blur_px(&g, pupil_m, &ds, &states_d));
+        let plan = sl.plan_with(&g, pupil_m, &planes_d, &states_d);
         let eye = SpectralEye::new(&stack, plan.clone(), Channels::Luminance, None);
-        let r = SpectralReference::new(
-            &reference.image,
-            &sl.diopters,
-            &sl.of_pixel,
-            &g,
-            plan,
-            Channels::Luminance,
-        );
-        (eye, r)
+        (eye, reference.spectral(&sl, &g, plan, Channels::Luminance))
     });
     let transform_ms = spectral
         .as_ref()
