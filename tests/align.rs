@@ -421,17 +421,32 @@ fn bad_photos_are_one_line_errors_naming_the_photo() {
     }
     save(&few, &img);
 
-    for (bad, kind) in [(&blank, "blank"), (&grid, "grid"), (&few, "few")] {
+    use dioptra::align::{detect::Photo, match_dots, PhotoProblem};
+    let pattern = dioptra::align::dots_pattern(Some(PATTERN)).unwrap();
+    for (bad, kind, problem) in [
+        (&blank, "blank", PhotoProblem::Blank),
+        (&grid, "grid", PhotoProblem::WrongPattern),
+        (&few, "few", PhotoProblem::TooFewDots),
+    ] {
+        // The kind, through the library, for the very file the CLI refuses
+        // (the far plane's shot, left eye).
+        let photo = Photo::load(bad).unwrap();
+        let e = match_dots(&bad.display().to_string(), &photo, &cal, 0, 2, &pattern)
+            .err()
+            .unwrap_or_else(|| panic!("{kind}: matched"));
+        assert_eq!(
+            (e.kind, e.photo.as_str()),
+            (problem, bad.to_str().unwrap()),
+            "{e}"
+        );
         let shots = vec![good[0].clone(), good[1].clone(), bad.clone()];
         let o = align(&cal_path, &shots);
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success(), "{kind}: succeeded");
         assert_eq!(stderr.trim().lines().count(), 1, "{kind}: {stderr}");
         let line = stderr.trim().strip_prefix("error: ").unwrap();
-        assert!(
-            line.starts_with(&format!("{}: ", bad.display())),
-            "{kind}: {line}"
-        );
+        // The CLI's line is that error's, word for word.
+        assert_eq!(line, e.to_string(), "{kind}");
         eprintln!("{kind}: {line}");
         assert_eq!(
             std::fs::read(&cal_path).unwrap(),

@@ -330,14 +330,23 @@ fn bad_readings_leave_everything_untouched() {
     )
     .unwrap();
     let before = std::fs::read(&cal_path).unwrap();
-    for (name, text) in [
-        ("nan.csv", "0,0.5\n17,NaN\n34,2\n51,5\n255,100\n"),
-        ("few.csv", "0,0.5\n128,30\n255,100\n"),
+    use dioptra::calibration::readings::{read_code_readings, ReadingsProblem as P};
+    use dioptra::calibration::transfer_fit;
+    for (name, text, kind, key) in [
+        ("nan.csv", "0,0.5\n17,NaN\n34,2\n51,5\n255,100\n", P::NotFinite, "line 2"),
+        ("few.csv", "0,0.5\n128,30\n255,100\n", P::TooFew, "readings"),
         // Repeats agree within 0.1; code 153 reads a quarter of its neighbours' trend.
-        ("dip.csv", "0,0.5\n0,0.52\n51,5\n51,5.1\n102,20\n102,20.1\n153,8\n153,8.1\n204,60\n204,60.1\n255,100\n255,100.1\n"),
+        ("dip.csv", "0,0.5\n0,0.52\n51,5\n51,5.1\n102,20\n102,20.1\n153,8\n153,8.1\n204,60\n204,60.1\n255,100\n255,100.1\n", P::NonMonotone, "code 153"),
     ] {
         let r = d.join(name);
         std::fs::write(&r, text).unwrap();
+        // The kind and key, through the library, for the file the CLI refuses.
+        let file = r.display().to_string();
+        let e = read_code_readings(&r, 255)
+            .and_then(|rows| transfer_fit::fit(&file, &rows, 255))
+            .err()
+            .unwrap_or_else(|| panic!("{name}: fitted"));
+        assert_eq!((e.kind, e.key.as_str(), e.file.as_str()), (kind, key, file.as_str()), "{e}");
         let table = d.join("out.csv");
         let o = dioptra(&[
             "calibrate",
@@ -356,7 +365,8 @@ fn bad_readings_leave_everything_untouched() {
         let stderr = String::from_utf8_lossy(&o.stderr);
         assert!(!o.status.success(), "{name}");
         assert_eq!(stderr.trim().lines().count(), 1, "{name}: {stderr}");
-        assert!(stderr.contains(r.to_str().unwrap()), "{name}: {stderr}");
+        // The CLI's line is that error's, word for word.
+        assert_eq!(stderr.trim().strip_prefix("error: "), Some(e.to_string().as_str()), "{name}");
         assert!(!table.exists() && !d.join("out.png").exists(), "{name}: wrote output");
         assert_eq!(std::fs::read(&cal_path).unwrap(), before, "{name}: calibration changed");
     }
@@ -405,12 +415,20 @@ fn gains_are_written_into_the_calibration() {
     ]));
 
     let before = std::fs::read(&cal_path).unwrap();
-    for bad in [
-        "near,90\nmiddle,45\nfar,46\n",
-        "near,90\nfar,46\n",
-        "near,90\nmid,0\nfar,46\n",
+    use dioptra::calibration::readings::{read_rows, ReadingsProblem as P};
+    let cal = Calibration::load(&cal_path).unwrap();
+    for (bad, kind, key) in [
+        ("near,90\nmiddle,45\nfar,46\n", P::UnknownPlane, "line 2"),
+        ("near,90\nfar,46\n", P::MissingPlane, "readings"),
+        ("near,90\nmid,0\nfar,46\n", P::NotPositive, "line 2"),
     ] {
         std::fs::write(&r, bad).unwrap();
+        let file = r.display().to_string();
+        let e = read_rows(&r)
+            .and_then(|rows| dioptra::calibration::gains::gains(&file, &rows, &cal))
+            .err()
+            .unwrap_or_else(|| panic!("{bad:?}: accepted"));
+        assert_eq!((e.kind, e.key.as_str()), (kind, key), "{e}");
         let o = dioptra(&[
             "calibrate",
             "gains",
@@ -420,7 +438,13 @@ fn gains_are_written_into_the_calibration() {
             cal_path.to_str().unwrap(),
         ]);
         assert!(!o.status.success());
-        assert_eq!(String::from_utf8_lossy(&o.stderr).trim().lines().count(), 1);
+        let stderr = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(stderr.trim().lines().count(), 1);
+        assert_eq!(
+            stderr.trim().strip_prefix("error: "),
+            Some(e.to_string().as_str()),
+            "{bad:?}"
+        );
         assert_eq!(std::fs::read(&cal_path).unwrap(), before, "{bad:?}");
     }
 }

@@ -1,6 +1,6 @@
 //! Bad calibrations: one-line errors naming the file, the key and the problem.
 
-use dioptra::calibration::Calibration;
+use dioptra::calibration::{Calibration, CalibrationError, CalibrationProblem as K};
 use std::path::{Path, PathBuf};
 
 fn prototype_text() -> String {
@@ -11,7 +11,11 @@ fn prototype_text() -> String {
 }
 
 /// Write `text` as a calibration in a fresh temporary folder and load it.
-fn load_text(name: &str, text: &str, extra: &[(&str, &str)]) -> Result<Calibration, String> {
+fn load_text(
+    name: &str,
+    text: &str,
+    extra: &[(&str, &str)],
+) -> Result<Calibration, CalibrationError> {
     let dir = std::env::temp_dir().join(format!("dioptra-cal-{}-{name}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
     for (file, body) in extra {
@@ -19,13 +23,13 @@ fn load_text(name: &str, text: &str, extra: &[(&str, &str)]) -> Result<Calibrati
     }
     let path: PathBuf = dir.join(format!("{name}.toml"));
     std::fs::write(&path, text).unwrap();
-    let r = Calibration::load(&path).map_err(|e| e.to_string());
+    let r = Calibration::load(&path);
     std::fs::remove_dir_all(&dir).ok();
     r
 }
 
 /// The prototype with one substitution, which must apply.
-fn broken(name: &str, from: &str, to: &str) -> String {
+fn broken(name: &str, from: &str, to: &str) -> CalibrationError {
     let text = prototype_text();
     assert!(
         text.contains(from),
@@ -33,15 +37,24 @@ fn broken(name: &str, from: &str, to: &str) -> String {
     );
     let text = text.replacen(from, to, 1);
     let err = load_text(name, &text, &[]).expect_err(name);
-    assert!(!err.contains('\n'), "{name}: not one line: {err}");
     assert!(
-        err.contains(&format!("{name}.toml")),
+        !err.to_string().contains('\n'),
+        "{name}: not one line: {err}"
+    );
+    assert!(
+        err.file.ends_with(&format!("{name}.toml")),
         "{name}: file not named: {err}"
     );
     err
 }
 
-fn expect(err: &str, parts: &[&str]) {
+/// The error's kind and key, and words its problem must have.
+fn is(err: &CalibrationError, kind: K, key: &str) {
+    assert_eq!((err.kind, err.key.as_str()), (kind, key), "{err}");
+}
+
+fn expect(err: &dyn std::fmt::Display, parts: &[&str]) {
+    let err = err.to_string();
     for p in parts {
         assert!(err.contains(p), "'{err}' lacks '{p}'");
     }
@@ -184,43 +197,38 @@ fn transfer_tables() {
 
 #[test]
 fn structural_errors() {
-    expect(
-        &broken("unknown", "ipd_m = 0.062", "ipd_m = 0.062\nipd_mm = 62"),
-        &["unknown field", "ipd_mm"],
+    let e = broken("unknown", "ipd_m = 0.062", "ipd_m = 0.062\nipd_mm = 62");
+    is(&e, K::UnknownKey, "eyes.ipd_mm");
+    expect(&e, &["unknown field", "ipd_mm"]);
+    let e = broken("syntax", "ipd_m = 0.062", "ipd_m = = 0.062");
+    assert_eq!(e.kind, K::Syntax, "{e}");
+    assert!(e.key.starts_with("line "), "{e}");
+    let e = broken(
+        "dup",
+        "plane = \"mid\"\norigin_px = [439, 654]",
+        "plane = \"near\"\norigin_px = [439, 654]",
     );
-    expect(
-        &broken("syntax", "ipd_m = 0.062", "ipd_m = = 0.062"),
-        &["line"],
+    is(&e, K::Invalid, "tiles[1]");
+    expect(&e, &["already"]);
+    let e = broken(
+        "eye",
+        "eye = \"right\"\nplane = \"far\"",
+        "eye = \"centre\"\nplane = \"far\"",
     );
-    expect(
-        &broken(
-            "dup",
-            "plane = \"mid\"\norigin_px = [439, 654]",
-            "plane = \"near\"\norigin_px = [439, 654]",
-        ),
-        &["tiles[1]", "already"],
-    );
-    expect(
-        &broken(
-            "eye",
-            "eye = \"right\"\nplane = \"far\"",
-            "eye = \"centre\"\nplane = \"far\"",
-        ),
-        &["tiles[5].eye", "unknown eye"],
-    );
-    expect(
-        &broken("rotate", "flip_x = true", "rotate_deg = 45"),
-        &["tiles[1].rotate_deg", "multiple of 90"],
-    );
-    expect(
-        &broken("bits", "bits_per_channel = 8", "bits_per_channel = 0"),
-        &["monitor.bits_per_channel"],
-    );
+    is(&e, K::Invalid, "tiles[5].eye");
+    expect(&e, &["unknown eye"]);
+    let e = broken("rotate", "flip_x = true", "rotate_deg = 45");
+    is(&e, K::Invalid, "tiles[1].rotate_deg");
+    expect(&e, &["multiple of 90"]);
+    let e = broken("bits", "bits_per_channel = 8", "bits_per_channel = 0");
+    is(&e, K::Invalid, "monitor.bits_per_channel");
+    let e = broken("type", "ipd_m = 0.062", "ipd_m = \"wide\"");
+    is(&e, K::WrongType, "eyes.ipd_m");
     let missing = load_text("nofile", "", &[]).unwrap_err();
+    assert_eq!(missing.kind, K::MissingKey, "{missing}");
     expect(&missing, &["nofile.toml", "missing field"]);
-    let e = Calibration::load(Path::new("/nonexistent/cal.toml"))
-        .unwrap_err()
-        .to_string();
+    let e = Calibration::load(Path::new("/nonexistent/cal.toml")).unwrap_err();
+    is(&e, K::Unreadable, "");
     expect(&e, &["/nonexistent/cal.toml", "cannot read"]);
 }
 
@@ -251,16 +259,21 @@ fn present_to_light_delay() {
         load("timing", &with("4.25")).unwrap().present_to_light_ms,
         4.25
     );
-    for (name, v, problem) in [
-        ("timing-negative", "-0.5", "at least 0"),
-        ("timing-second", "1000.0", "under 1000"),
-        ("timing-nan", "nan", "finite"),
-        ("timing-inf", "inf", "finite"),
-        ("timing-string", "\"5\"", ""),
+    use dioptra::calibration::CalibrationProblem as K;
+    for (name, v, kind, problem) in [
+        ("timing-negative", "-0.5", K::Invalid, "at least 0"),
+        ("timing-second", "1000.0", K::Invalid, "under 1000"),
+        ("timing-nan", "nan", K::NotFinite, "finite"),
+        ("timing-inf", "inf", K::NotFinite, "finite"),
+        ("timing-string", "\"5\"", K::WrongType, "invalid type"),
     ] {
         let (err, path) = load(name, &with(v)).expect_err(name);
         assert_eq!(err.file, path, "{err}");
-        assert_eq!(err.key, "timing.present_to_light_ms", "{name}: {err}");
+        assert_eq!(
+            (err.kind, err.key.as_str()),
+            (kind, "timing.present_to_light_ms"),
+            "{name}: {err}"
+        );
         assert!(err.problem.contains(problem), "{name}: {err}");
         assert!(!err.to_string().contains('\n'), "{err}");
     }
@@ -270,5 +283,9 @@ fn present_to_light_delay() {
         1,
     );
     let (err, _) = load("timing-unknown", &unknown).expect_err("unknown key");
-    assert!(err.to_string().contains("present_to_light"), "{err}");
+    assert_eq!(
+        (err.kind, err.key.as_str()),
+        (K::UnknownKey, "timing.present_to_light"),
+        "{err}"
+    );
 }

@@ -311,10 +311,7 @@ fn cli_errors_are_one_line_and_write_nothing() {
             "--range",
         ),
         (vec!["--from", d, "--out", o, "--range", "x"], "--range"),
-        (
-            vec!["--from", nodepth.to_str().unwrap(), "--out", o],
-            "-depth.png",
-        ),
+        (vec!["--from", nodepth.to_str().unwrap(), "--out", o], ""),
     ] {
         let mut a = vec!["decompose"];
         a.extend(args);
@@ -322,7 +319,22 @@ fn cli_errors_are_one_line_and_write_nothing() {
         let err = String::from_utf8_lossy(&r.stderr);
         assert!(!r.status.success(), "{a:?}");
         assert_eq!(err.trim_end().lines().count(), 1, "{err}");
-        assert!(err.contains(key), "{err}");
+        let line = err.trim_end().strip_prefix("error: ").unwrap_or(&err);
+        if key.is_empty() {
+            // The missing depth PNG: word for word the library's error,
+            // which bad_input_is_named checks by kind and path.
+            let cal = dioptra::sim::eye_stack::render_calibration(&nodepth).unwrap();
+            let want = check(&nodepth, &cal, &DecomposeOptions::default()).unwrap_err();
+            assert!(
+                matches!(want.downcast_ref(), Some(DecomposeError::MissingFile { path, .. })
+                    if path.ends_with("layers/left-near-depth.png")),
+                "{want}"
+            );
+            assert_eq!(line, want.to_string());
+        } else {
+            // An option's error opens with the option (DecomposeError::BadOption).
+            assert!(line.starts_with(&format!("{key}: ")), "{err}");
+        }
         assert!(!out.exists(), "{a:?} wrote {}", out.display());
     }
     let _ = std::fs::remove_dir_all(&dir);

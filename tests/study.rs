@@ -361,6 +361,18 @@ fn bad_input_is_one_line_and_writes_nothing() {
     // A file where the folder should be.
     let file = tmp("file");
     std::fs::write(&file, b"x").unwrap();
+    // The kind through the library, and the study's line is that error's
+    // under its option.
+    use dioptra::render::output::{check_writable, OutputError, OutputProblem};
+    let want = check_writable(&file.join("sub")).unwrap_err();
+    let typed = want.downcast_ref::<OutputError>().expect("an OutputError");
+    assert_eq!(
+        (typed.kind, typed.path.as_str()),
+        (
+            OutputProblem::CannotCreate,
+            format!("{}/", file.join("sub").display()).as_str()
+        )
+    );
     refused(
         &[
             "study",
@@ -369,7 +381,7 @@ fn bad_input_is_one_line_and_writes_nothing() {
             file.join("sub").to_str().unwrap(),
         ],
         &file.join("sub"),
-        "--out",
+        &format!("error: --out: {want}"),
     );
     assert_eq!(std::fs::read(&file).unwrap(), b"x");
     let _ = std::fs::remove_file(&file);

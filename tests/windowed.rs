@@ -1495,7 +1495,19 @@ fn a_bad_keys_file_is_one_line_and_changes_nothing() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert!(!o.status.success());
     assert_eq!(stderr.trim().lines().count(), 1, "{stderr}");
-    assert!(stderr.contains(keys.to_str().unwrap()), "{stderr}");
+    // The kind and the line, through the library, and the run's one line
+    // is that error's, word for word.
+    use dioptra::display::keys::{load, KeysError, KeysProblem};
+    let want = KeysError {
+        file: keys.display().to_string(),
+        line: 2,
+        problem: KeysProblem::UnknownKey("Sideways".into()),
+    };
+    assert_eq!(load(&keys).unwrap_err(), want);
+    assert_eq!(
+        stderr.trim().strip_prefix("error: "),
+        Some(want.to_string().as_str())
+    );
     assert_eq!(std::fs::read(&cal).unwrap(), before);
     let _ = std::fs::remove_dir_all(&dir);
 }

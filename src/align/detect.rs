@@ -12,6 +12,24 @@ pub struct Photo {
     pub pixels: Vec<f64>,
 }
 
+impl Photo {
+    /// A photo file as grey, 16 bits to 0..1; an unreadable one is a
+    /// [`super::PhotoProblem::Unreadable`] naming it.
+    pub fn load(path: &std::path::Path) -> Result<Photo, super::PhotoError> {
+        let img = image::open(path).map_err(|e| super::PhotoError {
+            photo: path.display().to_string(),
+            kind: super::PhotoProblem::Unreadable,
+            problem: format!("cannot read: {e}"),
+        })?;
+        let g = img.to_luma16();
+        Ok(Photo {
+            width: g.width() as usize,
+            height: g.height() as usize,
+            pixels: g.as_raw().iter().map(|&v| v as f64 / 65535.0).collect(),
+        })
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct Spot {
     /// Pixel centres at +0.5, as on the monitor.

@@ -12,7 +12,7 @@ pub mod tile;
 pub mod tile_warp;
 pub mod transfer_fit;
 
-pub use error::CalibrationError;
+pub use error::{CalibrationError, CalibrationProblem};
 pub use homography::Homography;
 pub use tile::{QuarterTurns, Tile};
 
@@ -123,8 +123,15 @@ impl Calibration {
 
     pub fn load(path: &Path) -> Result<Self, CalibrationError> {
         let origin = path.display().to_string();
-        let text = crate::input_file::read_text(path, crate::input_file::MAX_TEXT_BYTES)
-            .map_err(|e| CalibrationError::new(&origin, "", format!("cannot read: {e}")))?;
+        let text =
+            crate::input_file::read_text(path, crate::input_file::MAX_TEXT_BYTES).map_err(|e| {
+                CalibrationError::of_kind(
+                    CalibrationProblem::Unreadable,
+                    &origin,
+                    "",
+                    format!("cannot read: {e}"),
+                )
+            })?;
         let base = path.parent().map(Path::to_path_buf).unwrap_or_default();
         Calibration::from_toml(&text, &origin, Some(&base))
     }
@@ -241,7 +248,12 @@ fn parse_error(origin: &str, text: &str, e: &toml::de::Error) -> CalibrationErro
         let column = before.len() - before.rfind('\n').map_or(0, |i| i + 1) + 1;
         format!("line {line}, column {column}")
     });
-    CalibrationError::new(origin, place.unwrap_or_default(), e.message())
+    CalibrationError::of_kind(
+        CalibrationProblem::Syntax,
+        origin,
+        place.unwrap_or_default(),
+        e.message(),
+    )
 }
 
 /// A value of the wrong type, a missing or unknown key: the key's dotted
@@ -253,7 +265,20 @@ fn typed_error(
     e: &serde_path_to_error::Error<toml::de::Error>,
 ) -> CalibrationError {
     let path = e.path().to_string();
-    let place = parse_error(origin, text, e.inner());
+    let mut place = parse_error(origin, text, e.inner());
+    // serde's messages open with what went wrong (serde::de::Error's
+    // invalid_type, unknown_field, missing_field); the rest are values
+    // serde could not take, e.g. an unknown variant.
+    let message = e.inner().message();
+    place.kind = if message.starts_with("invalid type") {
+        CalibrationProblem::WrongType
+    } else if message.starts_with("unknown field") {
+        CalibrationProblem::UnknownKey
+    } else if message.starts_with("missing field") {
+        CalibrationProblem::MissingKey
+    } else {
+        CalibrationProblem::Invalid
+    };
     if path == "." || path.is_empty() {
         return place;
     }
@@ -262,13 +287,14 @@ fn typed_error(
     } else {
         format!("{}: {}", place.key, place.problem)
     };
-    CalibrationError::new(origin, path, problem)
+    CalibrationError::of_kind(place.kind, origin, path, problem)
 }
 
 /// NaN and infinity are legal TOML; they are never a legal calibration value.
 fn check_finite(origin: &str, key: &str, v: &toml::Value) -> Result<(), CalibrationError> {
     match v {
-        toml::Value::Float(f) if !f.is_finite() => Err(CalibrationError::new(
+        toml::Value::Float(f) if !f.is_finite() => Err(CalibrationError::of_kind(
+            CalibrationProblem::NotFinite,
             origin,
             key,
             format!("must be finite, got {f}"),

@@ -258,20 +258,6 @@ fn gains_cmd(readings: &Path, cal_path: &Path) -> Result<()> {
     Ok(())
 }
 
-fn load_photo(path: &Path) -> Result<crate::align::detect::Photo, crate::align::PhotoError> {
-    let img = image::open(path).map_err(|e| crate::align::PhotoError {
-        photo: path.display().to_string(),
-        kind: crate::align::PhotoProblem::Unreadable,
-        problem: format!("cannot read: {e}"),
-    })?;
-    let g = img.to_luma16();
-    Ok(crate::align::detect::Photo {
-        width: g.width() as usize,
-        height: g.height() as usize,
-        pixels: g.as_raw().iter().map(|&v| v as f64 / 65535.0).collect(),
-    })
-}
-
 fn align(
     eye: &str,
     photos: &[PathBuf],
@@ -316,7 +302,7 @@ fn align(
     };
     let mut matched = Vec::new();
     for (plane, path) in photos.iter().enumerate() {
-        let photo = load_photo(path)?;
+        let photo = crate::align::detect::Photo::load(path)?;
         let name = path.display().to_string();
         matched.push(crate::align::match_dots(
             &name, &photo, &cal, e, plane, &pattern,

@@ -38,8 +38,49 @@ fn dir_name(p: &Path) -> String {
     }
 }
 
-fn fail(path: impl std::fmt::Display, what: &str, e: impl std::fmt::Display) -> anyhow::Error {
-    anyhow!("{path}: {what}: {e}")
+/// What an output could not do.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum OutputProblem {
+    CannotCreate,
+    CannotCreateStaging,
+    CannotWrite,
+    CannotRemove,
+    CannotReplace,
+}
+
+impl std::fmt::Display for OutputProblem {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            OutputProblem::CannotCreate => "cannot create",
+            OutputProblem::CannotCreateStaging => "cannot create staging folder",
+            OutputProblem::CannotWrite => "cannot write",
+            OutputProblem::CannotRemove => "cannot remove",
+            OutputProblem::CannotReplace => "cannot replace",
+        })
+    }
+}
+
+/// One line: the path (a folder with its trailing slash), what could not be
+/// done, and why.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+#[error("{path}: {kind}: {cause}")]
+pub struct OutputError {
+    pub path: String,
+    pub kind: OutputProblem,
+    pub cause: String,
+}
+
+fn fail(
+    path: impl std::fmt::Display,
+    kind: OutputProblem,
+    cause: impl std::fmt::Display,
+) -> anyhow::Error {
+    OutputError {
+        path: path.to_string(),
+        kind,
+        cause: cause.to_string(),
+    }
+    .into()
 }
 
 /// Creates `dir` and any missing parents, returning the folders it created,
@@ -57,7 +98,11 @@ fn create_dirs(dir: &Path) -> Result<Vec<PathBuf>> {
             Ok(m) if m.file_type().is_symlink() && d.is_dir() => break,
             Ok(_) => {
                 if d == dir {
-                    return Err(fail(dir_name(dir), "cannot create", "a file is in the way"));
+                    return Err(fail(
+                        dir_name(dir),
+                        OutputProblem::CannotCreate,
+                        "a file is in the way",
+                    ));
                 }
                 // Creating its child below reports it as not a directory.
                 break;
@@ -73,7 +118,7 @@ fn create_dirs(dir: &Path) -> Result<Vec<PathBuf>> {
                 continue;
             }
             remove_dirs(&created);
-            return Err(fail(dir_name(dir), "cannot create", e));
+            return Err(fail(dir_name(dir), OutputProblem::CannotCreate, e));
         }
         created.push(d.to_path_buf());
     }
@@ -98,19 +143,23 @@ pub fn check_writable(dir: &Path) -> Result<()> {
 
 fn probe(dir: &Path) -> Result<()> {
     if !dir.is_dir() {
-        bail!("{}: cannot write: not a directory", dir_name(dir));
+        return Err(fail(
+            dir_name(dir),
+            OutputProblem::CannotWrite,
+            "not a directory",
+        ));
     }
     let path = dir.join(unique_name("probe"));
     let mut f = fs::OpenOptions::new()
         .write(true)
         .create_new(true)
         .open(&path)
-        .map_err(|e| fail(dir_name(dir), "cannot write", e))?;
+        .map_err(|e| fail(dir_name(dir), OutputProblem::CannotWrite, e))?;
     let written = f.write_all(b"dioptra").and_then(|_| f.flush());
     drop(f);
     let removed = fs::remove_file(&path);
-    written.map_err(|e| fail(path.display(), "cannot write", e))?;
-    removed.map_err(|e| fail(path.display(), "cannot remove", e))?;
+    written.map_err(|e| fail(path.display(), OutputProblem::CannotWrite, e))?;
+    removed.map_err(|e| fail(path.display(), OutputProblem::CannotRemove, e))?;
     Ok(())
 }
 
@@ -121,29 +170,37 @@ fn probe(dir: &Path) -> Result<()> {
 /// for files appended to.
 pub fn check_file_writable(path: &Path) -> Result<()> {
     if path.as_os_str().is_empty() || path.file_name().is_none() {
-        bail!("{}: cannot write: not a file name", path.display());
+        return Err(fail(
+            path.display(),
+            OutputProblem::CannotWrite,
+            "not a file name",
+        ));
     }
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
         _ => PathBuf::from("."),
     };
     if !dir.is_dir() {
-        bail!(
-            "{}: cannot write: {}: no such folder",
+        return Err(fail(
             path.display(),
-            dir.display()
-        );
+            OutputProblem::CannotWrite,
+            format!("{}: no such folder", dir.display()),
+        ));
     }
     if path.is_dir() {
-        bail!("{}: cannot write: a folder is in the way", path.display());
+        return Err(fail(
+            path.display(),
+            OutputProblem::CannotWrite,
+            "a folder is in the way",
+        ));
     }
     if path.exists() {
         fs::OpenOptions::new()
             .append(true)
             .open(path)
-            .map_err(|e| fail(path.display(), "cannot write", e))?;
+            .map_err(|e| fail(path.display(), OutputProblem::CannotWrite, e))?;
     }
-    probe(&dir).map_err(|e| anyhow!("{}: cannot write: {e}", path.display()))
+    probe(&dir).map_err(|e| fail(path.display(), OutputProblem::CannotWrite, e))
 }
 
 /// Writes `bytes` to `path` through a temporary file in the same folder.
@@ -245,7 +302,11 @@ impl OutputSet {
         let staging = self.dir.join(unique_name("staging"));
         if let Err(e) = fs::create_dir(&staging) {
             remove_dirs(&undo.created);
-            return Err(fail(dir_name(&self.dir), "cannot create staging folder", e));
+            return Err(fail(
+                dir_name(&self.dir),
+                OutputProblem::CannotCreateStaging,
+                e,
+            ));
         }
         let result = self
             .stage(&staging.join("files"))
@@ -274,19 +335,19 @@ impl OutputSet {
                     if e.kind() == std::io::ErrorKind::AlreadyExists {
                         fail(
                             name.display(),
-                            "cannot write",
+                            OutputProblem::CannotWrite,
                             "a folder on its path is a file",
                         )
                     } else {
-                        fail(name.display(), "cannot write", e)
+                        fail(name.display(), OutputProblem::CannotWrite, e)
                     }
                 })?;
             }
             let mut f = fs::File::create(&path)
-                .map_err(|e| fail(self.dir.join(rel).display(), "cannot write", e))?;
+                .map_err(|e| fail(self.dir.join(rel).display(), OutputProblem::CannotWrite, e))?;
             f.write_all(bytes)
                 .and_then(|_| f.flush())
-                .map_err(|e| fail(self.dir.join(rel).display(), "cannot write", e))?;
+                .map_err(|e| fail(self.dir.join(rel).display(), OutputProblem::CannotWrite, e))?;
         }
         Ok(())
     }
@@ -301,14 +362,18 @@ impl OutputSet {
             }
             let backup = match fs::symlink_metadata(&target) {
                 Ok(m) if m.is_dir() => {
-                    bail!("{}: cannot replace: it is a directory", target.display())
+                    return Err(fail(
+                        target.display(),
+                        OutputProblem::CannotReplace,
+                        "it is a directory",
+                    ))
                 }
                 Ok(_) => {
                     fs::create_dir_all(&backups)
-                        .map_err(|e| fail(dir_name(&backups), "cannot create", e))?;
+                        .map_err(|e| fail(dir_name(&backups), OutputProblem::CannotCreate, e))?;
                     let b = backups.join(i.to_string());
                     fs::rename(&target, &b)
-                        .map_err(|e| fail(target.display(), "cannot replace", e))?;
+                        .map_err(|e| fail(target.display(), OutputProblem::CannotReplace, e))?;
                     Some(b)
                 }
                 Err(_) => None,
@@ -317,7 +382,7 @@ impl OutputSet {
                 if let Some(b) = &backup {
                     let _ = fs::rename(b, &target);
                 }
-                return Err(fail(target.display(), "cannot write", e));
+                return Err(fail(target.display(), OutputProblem::CannotWrite, e));
             }
             undo.placed.push((target, backup));
         }
