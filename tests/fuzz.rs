@@ -385,19 +385,26 @@ fn fuzz(
     // Whether the loader accepted the input is told by `check` through this.
     ACCEPTED.with(|a| a.set(0));
     assert!(!seeds.is_empty(), "{target}: no seeds");
+    // Every target has its kept inputs; a missing folder fails, never skips.
     let kept = root().join("tests/data/fuzz").join(target);
+    let dir = std::fs::read_dir(&kept)
+        .unwrap_or_else(|e| panic!("{target}: regression folder {}: {e}", kept.display()));
+    let mut files: Vec<_> = dir.flatten().map(|e| e.path()).collect();
+    files.sort();
+    assert!(
+        !files.is_empty(),
+        "{target}: no regression input in {}",
+        kept.display()
+    );
     let mut regressions = 0;
-    if let Ok(dir) = std::fs::read_dir(&kept) {
-        let mut files: Vec<_> = dir.flatten().map(|e| e.path()).collect();
-        files.sort();
-        for f in files {
-            let input = std::fs::read(&f).unwrap();
-            if let Err(e) = check(&input) {
-                panic!("{target}: regression {}: {e}", f.display());
-            }
-            regressions += 1;
+    for f in files {
+        let input = std::fs::read(&f).unwrap();
+        if let Err(e) = check(&input) {
+            panic!("{target}: regression {}: {e}", f.display());
         }
+        regressions += 1;
     }
+    let accepted_before = ACCEPTED.with(|a| a.get());
     let (cases, seconds) = budget();
     let base_seed: u64 = std::env::var("DIOPTRA_FUZZ_SEED")
         .ok()
@@ -431,13 +438,37 @@ fn fuzz(
         }
     }
     // On a line of its own (the harness's "test ... " has no newline yet).
+    let accepted = ACCEPTED.with(|a| a.get()) - accepted_before;
     println!(
-        "\nfuzz {target}: {} executions in {:.1} s, {} accepted ({} regression inputs first), seed {base_seed}, no failure",
+        "\nfuzz {target}: {} executions in {:.1} s, {accepted} accepted ({regressions} regression inputs first), seed {base_seed}, no failure",
         execs.get(),
         start.elapsed().as_secs_f64(),
-        ACCEPTED.with(|a| a.get()),
-        regressions
     );
+    // Mutations the loader takes exercise the checks after loading; a target
+    // whose mutants it all refuses tests only its error path. Each minimum is
+    // half the share its long runs accepted (BENCHMARKS.md, "Fuzzing").
+    let share = min_accepted_share(target);
+    assert!(
+        accepted as f64 >= share * execs.get() as f64,
+        "{target}: {accepted} of {} mutated inputs accepted, under {:.0} %",
+        execs.get(),
+        100.0 * share
+    );
+}
+
+/// The least share of mutated inputs a target's loader must accept.
+fn min_accepted_share(target: &str) -> f64 {
+    match target {
+        // Long runs: 12 %, 21 %, 15 %, 26 %, 99 %; maps 38 % with their CRCs
+        // always fixed, about half that now half keep the mutated CRCs.
+        "calibration" => 0.05,
+        "csv" => 0.10,
+        "scene" => 0.07,
+        "obj" => 0.12,
+        "mtl" => 0.50,
+        "texture" => 0.08,
+        other => panic!("{other}: no minimum share of accepted inputs"),
+    }
 }
 
 thread_local! {
@@ -831,6 +862,13 @@ fn fuzz_mtl_library() {
     });
 }
 
+/// 64-bit FNV-1a of `b`.
+fn fnv1a(b: &[u8]) -> u64 {
+    b.iter().fold(0xcbf2_9ce4_8422_2325u64, |h, &x| {
+        (h ^ x as u64).wrapping_mul(0x0000_0100_0000_01b3)
+    })
+}
+
 /// PNG chunks carry CRCs: most mutations would stop at the first. Half the
 /// time the CRCs are recomputed so the decoder sees the mutated contents.
 fn fix_png_crcs(b: &mut [u8]) {
@@ -909,7 +947,9 @@ fn fuzz_texture() {
     fuzz("texture", &texture_seeds(), &[], false, |input| {
         let dir = scratch("texture", false);
         let mut bytes = input.to_vec();
-        if bytes.starts_with(b"\x89PNG") {
+        // Half the inputs (by a hash of their bytes, so a failure replays)
+        // keep their mutated CRCs: the decoder's CRC checks are fuzzed too.
+        if bytes.starts_with(b"\x89PNG") && fnv1a(&bytes) % 2 == 0 {
             fix_png_crcs(&mut bytes);
         }
         let path = dir.join("map.png");
