@@ -20,6 +20,21 @@ pub struct Resampler {
 }
 
 impl Resampler {
+    /// The map of a layer drawn on the grid itself, pixel for pixel (one
+    /// tap of weight 1 each): the decomposition's operator then has no
+    /// resampling in it, only the blur.
+    pub fn identity(grid: &AngularGrid) -> Self {
+        let n = grid.width * grid.height;
+        Resampler {
+            layer_w: grid.width,
+            layer_h: grid.height,
+            grid_w: grid.width,
+            grid_h: grid.height,
+            idx: (0..n as u32).map(|i| [i; 4]).collect(),
+            wts: vec![[1.0, 0.0, 0.0, 0.0]; n],
+        }
+    }
+
     pub fn new(
         cal: &Calibration,
         eye: usize,
