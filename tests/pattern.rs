@@ -1,8 +1,10 @@
 //! Calibration patterns through the real pipeline (`dioptra render --pattern`,
 //! lavapipe, validation on), checked on `display.png` against the
 //! calibration's own projection computed here independently: a visual
-//! direction's ray meets the plane's rectangle, the point's layer coordinates
-//! go through the tile's flips and warp (`Tile::layer_to_monitor`). The test
+//! direction's ray meets the plane's rectangle, and the point's layer
+//! coordinates go through the tile's flips and its shift, scale and roll
+//! about the tile centre as the test reads them from the file itself
+//! (docs/calibration-file.md), not through `Tile::layer_to_monitor`. The test
 //! calibration (tests/data/pattern/misaligned.toml) shifts one tile, mirrors
 //! one, rolls and scales one and gives the planes unequal gains.
 
@@ -68,13 +70,72 @@ fn monitor_point(cal: &Calibration, eye: usize, plane: usize, az: f64, el: f64) 
     let normal = right.cross(down);
     let t = normal.dot(r.upper_left) / normal.dot(ray);
     let q = ray * t - r.upper_left;
-    let tile = cal.tile(eye, plane);
-    let [w, h] = tile.layer_size().map(|v| v as f64);
-    let layer = DVec2::new(
+    let t = FileTile::of(eye, plane);
+    let [w, h] = t.size;
+    let (x, y) = (
         q.dot(right) / right.length_squared() * w,
         q.dot(down) / down.length_squared() * h,
     );
-    tile.layer_to_monitor(layer)
+    // Mirrored within the tile, then the similarity about its centre.
+    let u = if t.flip_x { w - x } else { x };
+    let v = if t.flip_y { h - y } else { y };
+    let (cx, cy) = (w / 2.0, h / 2.0);
+    let (s, c) = t.roll_deg.to_radians().sin_cos();
+    let (dx, dy) = (t.scale * (u - cx), t.scale * (v - cy));
+    DVec2::new(
+        t.origin[0] + cx + t.shift[0] + c * dx - s * dy,
+        t.origin[1] + cy + t.shift[1] + s * dx + c * dy,
+    )
+}
+
+/// A tile as tests/data/pattern/misaligned.toml writes it.
+struct FileTile {
+    origin: [f64; 2],
+    size: [f64; 2],
+    flip_x: bool,
+    flip_y: bool,
+    shift: [f64; 2],
+    scale: f64,
+    roll_deg: f64,
+}
+
+impl FileTile {
+    fn of(eye: usize, plane: usize) -> FileTile {
+        let text = std::fs::read_to_string(misaligned()).unwrap();
+        let file: toml::Value = toml::from_str(&text).unwrap();
+        let (eye, plane) = (["left", "right"][eye], ["near", "mid", "far"][plane]);
+        let t = file["tiles"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|t| t["eye"].as_str() == Some(eye) && t["plane"].as_str() == Some(plane))
+            .unwrap();
+        // What this reading covers: no quarter turns, warps or divisors.
+        for key in ["rotate_deg", "homography", "layer_divisor"] {
+            assert!(
+                t.get(key).is_none(),
+                "{eye} {plane}: {key} is not read here"
+            );
+        }
+        let num = |v: &toml::Value| v.as_float().or(v.as_integer().map(|i| i as f64)).unwrap();
+        let pair = |k: &str, d: [f64; 2]| {
+            t.get(k).map_or(d, |v| {
+                [
+                    num(&v.as_array().unwrap()[0]),
+                    num(&v.as_array().unwrap()[1]),
+                ]
+            })
+        };
+        FileTile {
+            origin: pair("origin_px", [0.0; 2]),
+            size: pair("size_px", [0.0; 2]),
+            flip_x: t.get("flip_x").is_some_and(|v| v.as_bool().unwrap()),
+            flip_y: t.get("flip_y").is_some_and(|v| v.as_bool().unwrap()),
+            shift: pair("shift_px", [0.0; 2]),
+            scale: t.get("scale").map_or(1.0, num),
+            roll_deg: t.get("roll_deg").map_or(0.0, num),
+        }
+    }
 }
 
 fn inside_tile(cal: &Calibration, eye: usize, plane: usize, m: DVec2, margin: f64) -> bool {

@@ -93,6 +93,15 @@ fn run(gpu: &mut Gpu, cal: &Calibration) -> Result<Check> {
                     let wi = w.weight(v.plane);
                     sum += mean;
                     let l = radiance as f64;
+                    // The layer holds w_i L as f16 before the present pass
+                    // reads it. Vulkan leaves the rounding of a conversion to
+                    // a narrower float undefined ("rounded to one or the
+                    // other" neighbour, fundamentals-fp-conversion), so the
+                    // stored value may be off by up to one unit in the last
+                    // place, not half of one: with f16's 10 fraction bits
+                    // that unit is at most 2^-10 of the value (for normal
+                    // values; below 2^-14 it is 2^-24 absolute, far under a
+                    // display code's step, which `error_bound` covers).
                     bound += enc.error_bound(l, wi) + wi * l * f64::powi(2.0, -10);
                 }
                 if !inside {
