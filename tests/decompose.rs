@@ -554,13 +554,66 @@ fn dot(a: &Images, b: &Images) -> f64 {
         .sum()
 }
 
-/// The resampler is `eye_stack::resample` (an independent implementation of the
-/// same map), and the operator's adjoint is its transpose:
-/// <A x, r> = <x, A^T r> for arbitrary x and r.
+/// Layer `v` (w x h) on grid `g` as the geometry says, written here apart
+/// from `sim::resampler`: each grid pixel's ray from the nodal point meets
+/// the plane's rectangle (relative to the nodal point) at (u, v) in [0, 1]²,
+/// and the layer is sampled there bilinearly, pixel centres at +0.5, clamped
+/// at the border; rays off the rectangle get nothing. None where the ray
+/// lands within 1e-9 of the rectangle's edge (either side may round it in).
+fn bilinear_on_grid(
+    cal: &Calibration,
+    plane: usize,
+    g: &dioptra::sim::eye_stack::AngularGrid,
+    layer: &[f32],
+    [w, h]: [usize; 2],
+) -> Vec<Option<f32>> {
+    let r = cal.planes[plane].rect;
+    let (right, down) = (r.lower_right - r.lower_left, r.lower_left - r.upper_left);
+    let normal = right.cross(down);
+    let mut out = Vec::new();
+    for j in 0..g.height {
+        for i in 0..g.width {
+            let rad = g.arcmin_per_px / 60.0 * std::f64::consts::PI / 180.0;
+            let (tx, ty) = (
+                g.left_rad + (i as f64 + 0.5) * rad,
+                g.top_rad - (j as f64 + 0.5) * rad,
+            );
+            let ray = glam::DVec3::new(tx.tan(), ty.tan(), -1.0);
+            let q = ray * (normal.dot(r.upper_left) / normal.dot(ray)) - r.upper_left;
+            let (u, v) = (
+                q.dot(right) / right.length_squared(),
+                q.dot(down) / down.length_squared(),
+            );
+            let edge = [u, 1.0 - u, v, 1.0 - v].iter().any(|e| e.abs() < 1e-9);
+            if edge {
+                out.push(None);
+                continue;
+            }
+            if !(0.0..=1.0).contains(&u) || !(0.0..=1.0).contains(&v) {
+                out.push(Some(0.0));
+                continue;
+            }
+            let x = (u * w as f64 - 0.5).clamp(0.0, (w - 1) as f64);
+            let y = (v * h as f64 - 0.5).clamp(0.0, (h - 1) as f64);
+            let (x0, y0) = (x.floor() as usize, y.floor() as usize);
+            let (x1, y1) = ((x0 + 1).min(w - 1), (y0 + 1).min(h - 1));
+            let (fx, fy) = (x - x0 as f64, y - y0 as f64);
+            let at = |x: usize, y: usize| layer[y * w + x] as f64;
+            let s = at(x0, y0) * (1.0 - fx) * (1.0 - fy)
+                + at(x1, y0) * fx * (1.0 - fy)
+                + at(x0, y1) * (1.0 - fx) * fy
+                + at(x1, y1) * fx * fy;
+            out.push(Some(s as f32));
+        }
+    }
+    out
+}
+
+/// The resampler is the geometry's bilinear map (written apart above), and
+/// the operator's adjoint is its transpose: <A x, r> = <x, A^T r> for
+/// arbitrary x and r.
 #[test]
 fn resampler_and_adjoint_are_consistent() {
-    use dioptra::sim::blur::Rgb;
-    use dioptra::sim::eye_stack::resample;
     let (dir, cal) = tent_scene("adjoint");
     let p = eye_problem(&dir, &cal, 0, &opts(1)).unwrap();
     let g = p.op.grid;
@@ -578,14 +631,20 @@ fn resampler_and_adjoint_are_consistent() {
     for (pi, r) in p.op.resamplers.iter().enumerate() {
         let [w, h] = p.layer_sizes[pi];
         let v = noise(w * h, pi as u64 + 1);
-        let mut img = Rgb::new(w, h);
-        for (q, &x) in img.px.iter_mut().zip(&v) {
-            *q = [x, 0.0, 0.0];
+        let want = bilinear_on_grid(&cal, pi, &g, &v, [w, h]);
+        let (mut on, mut compared) = (0, 0);
+        for (a, b) in r.apply(&v).iter().zip(&want) {
+            let Some(b) = b else { continue };
+            // f32 taps against f64 ones, of values in [0, 1].
+            assert!((a - b).abs() < 1e-5, "plane {pi}: {a} vs {b}");
+            compared += 1;
+            on += (*b != 0.0) as usize;
         }
-        let want = resample(&cal, 0, pi, &img, &g);
-        for (a, b) in r.apply(&v).iter().zip(&want.px) {
-            assert!((a - b[0]).abs() < 1e-6, "plane {pi}: {a} vs {}", b[0]);
-        }
+        // Most of the grid compared, and much of it on the plane.
+        assert!(
+            compared > want.len() * 9 / 10 && on > compared / 4,
+            "{on} of {compared}"
+        );
     }
     let x: Images = p
         .layer_sizes
