@@ -33,7 +33,7 @@ pub fn pupil_points(k: usize) -> Vec<[f64; 2]> {
 }
 
 /// The fewest points a blur of half a pixel or more is given: the step
-/// error bound is then at most 0.062 ([`step_error_bound`]).
+/// error bound is then at most 0.068 ([`step_error_bound`]).
 pub const MIN_SAMPLES: usize = 64;
 
 /// Points for a largest blur of `blur_px` grid pixels (diameter): one below
@@ -53,11 +53,12 @@ pub fn samples_for_blur(blur_px: f64) -> usize {
 /// the largest difference between the fraction of the K points on one side
 /// of a line and the fraction of the disc's area there (the half-plane
 /// discrepancy). Measured for this pattern over 720 directions
-/// ([`half_plane_discrepancy`]): at most 0.65 for K < 8 and 1.39 K^(-3/4)
-/// for 8 <= K <= 1024 (about 0.06 at K = 64, 0.008 at K = 1024); a smooth
-/// image's error is far smaller.
+/// ([`half_plane_discrepancy`]) for every K from 8 to 1024: at most
+/// 1.5136 K^(-3/4) (at K = 871), so 1.52 K^(-3/4) (0.067 at K = 64, 0.0084
+/// at K = 1024), and at most 0.65 below K = 8; a smooth image's error is far
+/// smaller. (An earlier 1.4, fitted to a few K, fails at K = 71.)
 pub fn step_error_bound(k: usize) -> f64 {
-    (1.4 * (k.max(1) as f64).powf(-0.75)).min(0.65)
+    (1.52 * (k.max(1) as f64).powf(-0.75)).min(0.65)
 }
 
 /// Fraction of the unit disc's area with x <= c.
@@ -144,9 +145,15 @@ mod tests {
         }
     }
 
+    /// The bound is a measurement, not a derivation: the sunflower's
+    /// half-plane discrepancy has no closed form. So it is checked for every
+    /// point count the code can use, the ones below 8 and every one from
+    /// `MIN_SAMPLES` to `MAX_SAMPLES` ([`samples_for_blur`]), over the same
+    /// 720 directions it was measured on: a new point count or pattern that
+    /// exceeds it fails here.
     #[test]
     fn the_error_bound_holds_for_the_pattern() {
-        for k in [1, 2, 3, 5, 8, 13, 64, 149, 256, 500, 908] {
+        for k in (1..8).chain(MIN_SAMPLES..=MAX_SAMPLES) {
             let d = half_plane_discrepancy(&pupil_points(k), 720);
             assert!(
                 d <= step_error_bound(k),
@@ -161,7 +168,7 @@ mod tests {
         assert_eq!(samples_for_blur(0.0), 1);
         assert_eq!(samples_for_blur(0.49), 1);
         assert_eq!(samples_for_blur(0.5), MIN_SAMPLES);
-        assert!(step_error_bound(MIN_SAMPLES) <= 0.062);
+        assert!(step_error_bound(MIN_SAMPLES) <= 0.068);
         assert_eq!(samples_for_blur(f64::NAN), 1);
         assert_eq!(samples_for_blur(10.0), 79);
         assert_eq!(samples_for_blur(1e6), MAX_SAMPLES);
