@@ -1,6 +1,11 @@
 //! `dioptra study` as a user runs it: the quick grid end to end with the
-//! orderings the optics guarantees, its timer against `bench filter`'s, its
-//! scores against `simulate stack` run by hand, and bad input.
+//! orderings the optics guarantees, its scores against `simulate stack` run
+//! by hand, and bad input. The study and `simulate stack` share their
+//! scoring code (`sim::stack`), so that comparison is a wiring check (the
+//! study renders, places and scores what a user would by hand), not an
+//! independent reference for the scores; the optics under them are checked
+//! apart (tests/sim_exact_disc.rs, tests/sim_pupil.rs). The study's timer
+//! against `bench filter`'s is a benchmark: tools/bench-study-timer.
 
 use serde_json::Value;
 use std::path::Path;
