@@ -230,6 +230,14 @@ impl Calibration {
         c
     }
 
+    /// The layer image's extent: wide and tall enough for every tile's layer.
+    pub fn layer_extent(&self) -> [u32; 2] {
+        self.tiles.iter().fold([1, 1], |e, t| {
+            let s = t.layer_size();
+            [e[0].max(s[0]), e[1].max(s[1])]
+        })
+    }
+
     pub fn encoder(&self, plane: usize) -> PlaneEncoder {
         let p = &self.planes[plane];
         let q = if self.dither {

@@ -7,7 +7,7 @@ pub use super::run_args::{Inputs, RunArgs};
 use crate::align::session::Align;
 use crate::display::clock::SystemClock;
 use crate::display::control::Endpoint;
-use crate::display::observers::{Hud, Levels, Onsets, SyncOut, Trials};
+use crate::display::observers::{DisplayOut, Hud, Levels, Onsets, SyncOut, Trials};
 use crate::display::pacer::Feedback;
 use crate::display::presentation_time::PresentationFeedback;
 use crate::display::session::{self, Observer, SessionConfig};
@@ -16,7 +16,7 @@ use crate::display::window::{monitor_refresh_hz, WindowPresenter, WindowWanted};
 use crate::gpu::context::{ContextOptions, GpuContext};
 use crate::gpu::surface::{required_extensions, Surface};
 use crate::passes::display_format::DisplayFormat;
-use crate::render::renderer::{LayerFormat, Placement, RenderOptions, Renderer};
+use crate::render::renderer::{LayerFormat, Placement, RenderOptions};
 use anyhow::{Context, Result};
 use raw_window_handle::{HasDisplayHandle, HasWindowHandle};
 
@@ -84,17 +84,7 @@ pub fn run(a: &RunArgs) -> Result<()> {
         // conversion in the copy to the swapchain.
         display: DisplayFormat::for_swapchain(shown.format.format, cal.monitor.bits_per_channel),
     };
-    let mut renderer = match &i.pattern {
-        // Drawn through the calibration as shown (its depth included).
-        Some(p) => {
-            let options = RenderOptions {
-                layer_format: LayerFormat::F32,
-                ..options
-            };
-            Renderer::for_layers(&ctx.device, cal, &p.layers(cal)?, options)?
-        }
-        None => Renderer::new(&ctx.device, cal, &i.scene, options)?,
-    };
+    let mut renderer = i.renderer(&ctx.device, cal, options)?;
     if let Some(f) = &i.flash {
         renderer.set_flash(f.patch.origin_px, f.patch.size_px)?;
     }
@@ -150,6 +140,9 @@ pub fn run(a: &RunArgs) -> Result<()> {
     }
     if let Some(e) = i.endpoint {
         observers.push(Box::new(Trials::new(e, i.replay, a.frames_in_flight, cal)));
+    }
+    if let Some(p) = &a.display_out {
+        observers.push(Box::new(DisplayOut::new(p, cal)));
     }
     if let Some(out) = i.sync_out {
         let plane_names = cal.planes.iter().map(|p| p.name.clone()).collect();

@@ -11,16 +11,19 @@ use crate::display::onsets::OnsetFormat;
 use crate::optics::DepthFilter;
 use crate::pattern::levels::LevelRun;
 use crate::render::output::check_file_writable;
+use crate::render::renderer::{LayerFormat, RenderOptions, Renderer};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 #[derive(Args, Debug)]
 pub struct RunArgs {
     #[arg(long)]
     pub calibration: Option<PathBuf>,
-    /// `builtin:NAME` or an OBJ file (default: the animated builtin:spin).
+    /// `builtin:NAME`, an OBJ or scene file (default: the animated
+    /// builtin:spin), or a folder `render` or `decompose` wrote, whose layers
+    /// are shown as they are (no depth filter; made for this calibration).
     #[arg(long, default_value = "builtin:spin")]
     pub scene: String,
     /// Depth filter: tent (Akeley's linear rule), box or smoothstep[:N]
@@ -42,6 +45,10 @@ pub struct RunArgs {
     /// Write the statistics as JSON here.
     #[arg(long)]
     pub stats: Option<PathBuf>,
+    /// Write the display image of the first frame shown here (PNG, read
+    /// back from the GPU: what the monitor was sent), when the run ends well.
+    #[arg(long)]
+    pub display_out: Option<PathBuf>,
     /// One live status line in the terminal.
     #[arg(long)]
     pub hud: bool,
@@ -156,9 +163,17 @@ fn parse_xy(s: &str) -> Result<[u32; 2], String> {
 
 /// Everything `dioptra run` reads and checks before a window opens: every
 /// output checked (or opened), every file and spec parsed.
+/// What the frames show besides a pattern.
+pub enum Shown {
+    /// Drawn every frame, through the depth filter.
+    Scene(crate::scene::Scene),
+    /// A render-shaped folder's layers, as they are (src/render/layers_dir.rs).
+    Layers(crate::render::present_reference::Layers),
+}
+
 pub struct Inputs {
     pub cal: Calibration,
-    pub scene: crate::scene::Scene,
+    pub scene: Shown,
     pub sync_out: Option<Box<dyn Write>>,
     pub replay: Option<KeyReplay>,
     pub endpoint: Option<Endpoint>,
@@ -169,6 +184,30 @@ pub struct Inputs {
     pub levels: Option<LevelRun>,
 }
 
+impl Inputs {
+    /// The renderer of what the frames show through `cal` (as shown: its
+    /// depth included): a pattern in f32 layers (exact), a folder's layers
+    /// in f16, as `render` presented them (the same codes), or the scene.
+    pub fn renderer(
+        &self,
+        device: &std::sync::Arc<crate::gpu::Device>,
+        cal: &Calibration,
+        options: RenderOptions,
+    ) -> Result<Renderer> {
+        match (&self.pattern, &self.scene) {
+            (Some(p), _) => {
+                let options = RenderOptions {
+                    layer_format: LayerFormat::F32,
+                    ..options
+                };
+                Renderer::for_layers(device, cal, &p.layers(cal)?, options)
+            }
+            (None, Shown::Layers(l)) => Renderer::for_layers(device, cal, l, options),
+            (None, Shown::Scene(scene)) => Renderer::new(device, cal, scene, options),
+        }
+    }
+}
+
 impl RunArgs {
     pub fn inputs(&self) -> Result<Inputs> {
         let a = self;
@@ -176,7 +215,11 @@ impl RunArgs {
             bail!("--frames 0: must be at least 1");
         }
         // Every output is checked (or opened) before the window and the first frame.
-        for (option, path) in [("--stats", &a.stats), ("--log", &a.log)] {
+        for (option, path) in [
+            ("--stats", &a.stats),
+            ("--log", &a.log),
+            ("--display-out", &a.display_out),
+        ] {
             if let Some(p) = path {
                 check_file_writable(p).context(option)?;
             }
@@ -225,7 +268,11 @@ impl RunArgs {
         };
         let endpoint = a.control.as_deref().map(Endpoint::open).transpose()?;
         let cal = super::load_calibration(a.calibration.as_ref())?;
-        let scene = crate::scene::load_scene(&a.scene)?;
+        let scene = if crate::render::layers_dir::is_layers_dir(&a.scene) {
+            Shown::Layers(crate::render::layers_dir::load(Path::new(&a.scene), &cal)?)
+        } else {
+            Shown::Scene(crate::scene::load_scene(&a.scene)?)
+        };
         let flash = flash_pattern(a, &cal)?;
         // --align (src/align/session.rs): the file and the keys checked first.
         let aligning = match (a.align, &a.calibration) {

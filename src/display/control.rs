@@ -6,7 +6,9 @@
 use super::command_lines::{read_lines, Line, MAX_LINE_BYTES};
 use super::keys::{Key, KeyReplay};
 use super::trials::{error_event, parse_command, Command, Schedule, Shown};
+use crate::calibration::Calibration;
 use crate::passes::ScenePass;
+use crate::render::present_reference::Layers;
 use crate::render::renderer::{Renderer, SceneBuilder};
 use crate::scene::adjust::{self, ObjectInfo};
 use anyhow::{bail, Context, Result};
@@ -15,6 +17,7 @@ use std::io::{BufReader, Write};
 use std::os::unix::net::UnixListener;
 use std::path::PathBuf;
 use std::sync::mpsc::{channel, Receiver, Sender};
+use std::sync::Arc;
 
 /// Where commands come from, opened before the window.
 pub enum Endpoint {
@@ -54,6 +57,8 @@ impl Endpoint {
 enum Built {
     /// Name, pass, what a `set` may change of its objects, build ms.
     Ready(String, Box<ScenePass>, Vec<ObjectInfo>, f64),
+    /// Name, a render-shaped folder's layers (src/render/layers_dir.rs), read ms.
+    Layers(String, Box<Layers>, f64),
     Failed(String, String),
 }
 
@@ -62,6 +67,8 @@ pub struct Control {
     built_tx: Sender<Built>,
     built: Receiver<Built>,
     builder: SceneBuilder,
+    /// What a folder of layers must have been made for.
+    cal: Arc<Calibration>,
     out: Box<dyn Write + Send>,
     eof: bool,
     replay: Option<KeyReplay>,
@@ -73,6 +80,7 @@ impl Control {
     pub fn start(
         endpoint: Endpoint,
         builder: SceneBuilder,
+        cal: &Calibration,
         replay: Option<KeyReplay>,
     ) -> Result<Control> {
         let (tx, lines) = channel();
@@ -94,6 +102,7 @@ impl Control {
             built_tx,
             built,
             builder,
+            cal: Arc::new(cal.clone()),
             out,
             eof: false,
             replay,
@@ -164,6 +173,19 @@ impl Control {
                     schedule.ready(&name, scene, objects);
                     self.emit(&json!({"event": "loaded", "stimulus": name, "build_ms": ms}))?;
                 }
+                Built::Layers(name, layers, ms) => match renderer.add_layers(&layers) {
+                    Ok(scene) => {
+                        schedule.ready(&name, scene, Vec::new());
+                        self.emit(&json!({"event": "loaded", "stimulus": name, "build_ms": ms}))?;
+                    }
+                    Err(e) => {
+                        schedule.failed(&name);
+                        let message = crate::calibration::error::one_line(&format!("{e:#}"));
+                        self.emit(
+                            &json!({"event": "error", "stimulus": name, "message": message}),
+                        )?;
+                    }
+                },
                 Built::Failed(name, e) => {
                     schedule.failed(&name);
                     self.emit(&json!({"event": "error", "stimulus": name, "message": e}))?;
@@ -181,6 +203,18 @@ impl Control {
     fn load(&self, name: String, scene: String) {
         let builder = self.builder.clone();
         let tx = self.built_tx.clone();
+        if crate::render::layers_dir::is_layers_dir(&scene) {
+            let cal = self.cal.clone();
+            std::thread::spawn(move || {
+                let start = std::time::Instant::now();
+                let r = crate::render::layers_dir::load(std::path::Path::new(&scene), &cal);
+                let _ = tx.send(match r {
+                    Ok(l) => Built::Layers(name, Box::new(l), start.elapsed().as_secs_f64() * 1e3),
+                    Err(e) => Built::Failed(name, e.to_string()),
+                });
+            });
+            return;
+        }
         std::thread::spawn(move || {
             let start = std::time::Instant::now();
             let r = crate::scene::load_scene(&scene)

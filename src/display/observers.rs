@@ -17,7 +17,7 @@ use crate::calibration::Calibration;
 use crate::pattern::levels::{LevelRun, LevelStep};
 use anyhow::{Context, Result};
 use std::io::Write;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 /// Trials over the control channel (`--control`, src/display/control.rs),
 /// started once the sync test has passed; the run ends a few frames after
@@ -30,6 +30,8 @@ pub struct Trials {
     ending: Option<u32>,
     tail: u32,
     present_to_light_ns: u64,
+    /// What a `load`ed folder of layers must have been made for.
+    cal: Calibration,
 }
 
 impl Trials {
@@ -46,6 +48,7 @@ impl Trials {
             ending: None,
             tail: frames_in_flight + 4,
             present_to_light_ns: present_to_light_ns(cal),
+            cal: cal.clone(),
         }
     }
 }
@@ -55,7 +58,7 @@ impl Observer for Trials {
         if let Some(e) = self.endpoint.take() {
             f.presenter.schedule = Some(Schedule::default());
             let builder = f.presenter.renderer.scene_builder();
-            self.control = Some(Control::start(e, builder, self.replay.take())?);
+            self.control = Some(Control::start(e, builder, &self.cal, self.replay.take())?);
         }
         Ok(())
     }
@@ -285,5 +288,41 @@ fn onset_row(
         flash: None,
         present_to_light_ns,
         trial: None,
+    }
+}
+
+/// `--display-out PNG`: the display image of the first frame shown, read
+/// back once (a precomputed stimulus or a pattern shows the same image in
+/// every frame), written when the run ends well.
+pub struct DisplayOut {
+    path: PathBuf,
+    cal: Calibration,
+    png: Option<Vec<u8>>,
+}
+
+impl DisplayOut {
+    pub fn new(path: &Path, cal: &Calibration) -> Self {
+        DisplayOut {
+            path: path.to_path_buf(),
+            cal: cal.clone(),
+            png: None,
+        }
+    }
+}
+
+impl Observer for DisplayOut {
+    fn shown(&mut self, f: &mut Frame<'_, '_>, _: &FrameRecord, _: &[FrameRecord]) -> Result<()> {
+        if self.png.is_none() {
+            let display = f.presenter.renderer.read_display()?;
+            self.png = Some(crate::render::headless::display_png(&self.cal, &display)?);
+        }
+        Ok(())
+    }
+
+    fn finish(&mut self, ok: bool) -> Result<()> {
+        match (&self.png, ok) {
+            (Some(png), true) => write_output("--display-out", &self.path, png),
+            _ => Ok(()),
+        }
     }
 }

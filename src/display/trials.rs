@@ -445,6 +445,12 @@ impl Schedule {
             ));
         };
         let infos = &self.objects[&scene];
+        if infos.is_empty() {
+            return Err(err(
+                "stimulus",
+                format!("set: '{stimulus}' is precomputed layers (a folder): nothing in it can be changed"),
+            ));
+        }
         let object = match object {
             Some(o) if o < infos.len() => o,
             Some(o) => {

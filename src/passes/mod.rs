@@ -20,6 +20,7 @@ pub mod scene_pass;
 pub mod scene_textures;
 #[cfg(test)]
 mod shader_layout;
+pub mod shown_layers;
 
 pub use blit_pass::{BlitPass, SwapTarget};
 pub use copy_pass::CopyPass;

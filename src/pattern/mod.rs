@@ -178,12 +178,6 @@ pub const PLANE_COLOURS: [[f32; 3]; 6] = [
 
 /// The layers' extent for `cal`: the largest tile's layer (as
 /// src/frame_plan/view_layout.rs sizes them).
-pub fn layer_extent(cal: &Calibration) -> [u32; 2] {
-    cal.tiles.iter().fold([1, 1], |e, t| {
-        let s = t.layer_size();
-        [e[0].max(s[0]), e[1].max(s[1])]
-    })
-}
 
 impl Pattern {
     fn err(&self, key: &str, problem: impl Into<String>) -> PatternError {
@@ -255,7 +249,7 @@ impl Pattern {
     pub fn layers(&self, cal: &Calibration) -> Result<Layers, PatternError> {
         self.check(cal)?;
         let mask = self.plane_mask(cal)?;
-        let extent = layer_extent(cal);
+        let extent = cal.layer_extent();
         let n = cal.planes.len();
         let mut layers = Layers::filled(extent, 2 * n, [0.0, 0.0, 0.0, 1.0]);
         let texels_per_layer = extent[0] as usize * extent[1] as usize;

@@ -2,6 +2,7 @@
 
 pub mod device_limits;
 pub mod headless;
+pub mod layers_dir;
 pub mod lit_check;
 pub mod options;
 pub mod output;

@@ -140,11 +140,19 @@ impl SceneBuilder {
     }
 }
 
+/// What a frame may show besides the renderer's own scene.
+enum Extra {
+    Scene(ScenePass),
+    /// Shown as they are: no scene pass, no depth filter.
+    Layers(crate::passes::shown_layers::ShownLayers),
+}
+
 pub struct Renderer {
     /// None: the layers are given (`Renderer::for_layers`), not drawn.
     scene: Option<ScenePass>,
-    /// Scenes added after the first (`add_scene`), index 1 and on.
-    more_scenes: Vec<ScenePass>,
+    /// Scenes and precomputed layers added after the first (`add_scene`,
+    /// `add_layers`), index 1 and on.
+    more_scenes: Vec<Extra>,
     builder: SceneBuilder,
     filter: Option<FilterPass>,
     present: PresentPass,
@@ -411,13 +419,16 @@ impl Renderer {
         onscreen: Option<Onscreen>,
     ) -> Result<()> {
         let slot = frame.slot;
-        let mut scene = match work.map_or(0, |w| w.scene) {
-            0 => self.scene.as_mut(),
-            i => Some(
-                self.more_scenes
-                    .get_mut(i - 1)
-                    .with_context(|| format!("no scene {i}"))?,
-            ),
+        let (mut scene, shown) = match work.map_or(0, |w| w.scene) {
+            0 => (self.scene.as_mut(), None),
+            i => match self
+                .more_scenes
+                .get_mut(i - 1)
+                .with_context(|| format!("no scene {i}"))?
+            {
+                Extra::Scene(s) => (Some(s), None),
+                Extra::Layers(l) => (None, Some(&*l)),
+            },
         };
         if let Some(s) = scene.as_deref_mut() {
             // This slot's frame has finished (`begin`): its objects may change.
@@ -435,8 +446,9 @@ impl Renderer {
             if let Some(scene) = scene {
                 steps.extend(scene.steps(slot));
             }
-            if let Some(f) = &self.filter {
-                steps.extend(f.steps());
+            match shown {
+                Some(l) => steps.extend(l.steps()),
+                None => steps.extend(self.filter.iter().flat_map(FilterPass::steps)),
             }
             steps.extend(self.present.steps(w.only_plane));
             // A blank frame costs what a frame of its scene costs (so the
@@ -496,6 +508,15 @@ impl Renderer {
     /// frames in flight, for the frames that follow (a renderer made by
     /// `for_layers` then shows them; one with a scene draws over them).
     pub fn replace_layers(&mut self, layers: &Layers) -> Result<()> {
+        let bytes = self.layer_bytes(layers)?;
+        // Nothing in flight may still read the layers being replaced.
+        self.ring.wait_all()?;
+        self.recorder
+            .upload(&self.colour, &bytes, Access::ShaderRead)
+    }
+
+    /// `layers` as the layer image's texels, checked against the layout.
+    fn layer_bytes(&self, layers: &Layers) -> Result<Vec<u8>> {
         if layers.extent != self.layout.extent || layers.count != self.layout.layers() {
             anyhow::bail!(
                 "present_layers: {} layers of {:?} given, the layout has {} of {:?}",
@@ -517,10 +538,7 @@ impl Renderer {
                 .flat_map(|t| t.iter().flat_map(|&v| v.to_le_bytes()))
                 .collect(),
         };
-        // Nothing in flight may still read the layers being replaced.
-        self.ring.wait_all()?;
-        self.recorder
-            .upload(&self.colour, &bytes, Access::ShaderRead)
+        Ok(bytes)
     }
 
     /// Replaces the layers with `layers` (e.g. a decomposition's, same
@@ -585,7 +603,11 @@ impl Renderer {
     ) -> Result<()> {
         let pass = match scene {
             0 => self.scene.as_mut(),
-            i => self.more_scenes.get_mut(i - 1),
+            i => match self.more_scenes.get_mut(i - 1) {
+                Some(Extra::Scene(s)) => Some(s),
+                Some(Extra::Layers(_)) => anyhow::bail!("scene {scene} is precomputed layers"),
+                None => None,
+            },
         };
         pass.with_context(|| format!("no scene {scene}"))?
             .change(object, change)
@@ -594,8 +616,23 @@ impl Renderer {
     /// A scene built by `scene_builder` (its uploads done), from now on
     /// drawn by frames whose `FrameWork::scene` is the index returned.
     pub fn add_scene(&mut self, pass: ScenePass) -> usize {
-        self.more_scenes.push(pass);
+        self.more_scenes.push(Extra::Scene(pass));
         self.more_scenes.len()
+    }
+
+    /// Precomputed layers (the layout's extent and count), from now on
+    /// shown as they are by frames whose `FrameWork::scene` is the index
+    /// returned: no scene pass, no depth filter.
+    pub fn add_layers(&mut self, layers: &Layers) -> Result<usize> {
+        let bytes = self.layer_bytes(layers)?;
+        let shown = crate::passes::shown_layers::ShownLayers::new(
+            &self.device,
+            &mut self.recorder,
+            &self.colour,
+            &bytes,
+        )?;
+        self.more_scenes.push(Extra::Layers(shown));
+        Ok(self.more_scenes.len())
     }
 
     /// Every frame that renders keeps the GPU busy for about `ns` more
