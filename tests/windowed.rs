@@ -1545,3 +1545,153 @@ fn rust_log_shows_pacing_and_control_traffic() {
     assert!(!err.contains("DEBUG"), "{err}");
     assert!(!err.contains("control: "), "{err}");
 }
+
+/// A path in the temporary folder, named as given (nothing made there).
+fn scratch(name: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("dioptra-run-{}-{name}", std::process::id()))
+}
+
+/// PNG pixels as RGB codes.
+fn png_codes(path: &Path) -> Vec<[u16; 3]> {
+    let img = image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    img.to_rgb16()
+        .pixels()
+        .map(|p| [p[0], p[1], p[2]])
+        .collect()
+}
+
+/// `render --filter optimal` into a folder (the layers it presents are
+/// exactly its PNGs), for the tiny layout.
+fn optimal_folder(name: &str) -> PathBuf {
+    let dir = temp(name);
+    let o = Command::new(env!("CARGO_BIN_EXE_dioptra"))
+        .args([
+            "render",
+            "--calibration",
+            &laptop(),
+            "--scene",
+            "builtin:occlusion",
+        ])
+        .args([
+            "--filter",
+            "optimal",
+            "--iterations",
+            "2",
+            "--out",
+            dir.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    dir
+}
+
+/// A decomposed folder shown by `run --scene DIR` (issue 25, section 1):
+/// the display image the run sent (read back, `--display-out`) is the one
+/// `render` wrote, code for code; through the control channel the folder
+/// loads and shows, and a `set` on it is an error event with its key.
+#[test]
+fn a_decomposed_folder_is_shown_as_render_wrote_it() {
+    let w = Weston::start("folder");
+    let dir = optimal_folder("folder-layers");
+    let out = scratch("folder-shown.png");
+    let o = w.run(&[
+        "--skip-sync-test",
+        "--calibration",
+        &laptop(),
+        "--scene",
+        dir.to_str().unwrap(),
+        "--frames",
+        "20",
+        "--display-out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (shown, wrote) = (png_codes(&out), png_codes(&dir.join("display.png")));
+    assert_eq!(shown.len(), wrote.len());
+    let differing = shown.iter().zip(&wrote).filter(|(a, b)| a != b).count();
+    assert_eq!(differing, 0, "{differing} of {} pixels differ", shown.len());
+    // Not vacuous: the folder's display is not black.
+    assert!(wrote.iter().filter(|p| p[0] > 0).count() > wrote.len() / 10);
+
+    let script = format!(
+        "{{\"cmd\":\"load\",\"stimulus\":\"f\",\"scene\":\"{d}\"}}\n\
+         {{\"cmd\":\"set\",\"stimulus\":\"f\",\"diopters\":2.0}}\n\
+         {{\"cmd\":\"show\",\"stimulus\":\"f\",\"refreshes\":5}}\n{{\"cmd\":\"quit\"}}\n",
+        d = dir.display()
+    );
+    let args = ["--skip-sync-test", "--calibration", &laptop()];
+    let (o, events) = control_session(&w, &args, &script);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let of = |kind: &str| {
+        events
+            .iter()
+            .filter(|e| e["event"] == kind)
+            .collect::<Vec<_>>()
+    };
+    assert!(
+        of("loaded").iter().any(|e| e["stimulus"] == "f"),
+        "{events:?}"
+    );
+    assert!(
+        of("onset").iter().any(|e| e["stimulus"] == "f"),
+        "{events:?}"
+    );
+    let errors = of("error");
+    assert_eq!(errors.len(), 1, "{events:?}");
+    assert_eq!(errors[0]["key"], "stimulus", "{events:?}");
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_file(&out);
+}
+
+/// A folder made for another display, or missing a layer: one line naming
+/// the folder and the key, before any window, nothing written.
+#[test]
+fn a_folder_for_another_display_is_refused_in_one_line() {
+    let w = Weston::start("badfolder");
+    let dir = scratch("badfolder");
+    let o = Command::new(env!("CARGO_BIN_EXE_dioptra"))
+        .args([
+            "render",
+            "--calibration",
+            &laptop(),
+            "--scene",
+            "builtin:occlusion",
+        ])
+        .args(["--out", dir.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // The same folder, shown through a display with its far plane moved.
+    let text = std::fs::read_to_string(laptop()).unwrap();
+    let moved = scratch("badfolder-moved.toml");
+    let far = "diopters = 1.87";
+    assert!(text.contains(far), "tiny.toml's far plane");
+    std::fs::write(&moved, text.replacen(far, "diopters = 1.80", 1)).unwrap();
+    let out = scratch("badfolder.png");
+    let refused = |cal: &str, key: &str| {
+        let o = w.run(&[
+            "--skip-sync-test",
+            "--calibration",
+            cal,
+            "--scene",
+            dir.to_str().unwrap(),
+            "--display-out",
+            out.to_str().unwrap(),
+        ]);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(!o.status.success(), "shown");
+        assert_eq!(err.trim().lines().count(), 1, "{err}");
+        let line = err.trim().strip_prefix("error: ").unwrap();
+        assert!(
+            line.starts_with(&format!("{}: {key}: ", dir.display())),
+            "{line}"
+        );
+        assert!(!out.exists(), "wrote {}", out.display());
+    };
+    refused(moved.to_str().unwrap(), "planes[2]");
+    std::fs::remove_file(dir.join("layers/right-mid.png")).unwrap();
+    refused(&laptop(), "layers/right-mid.png");
+    let _ = std::fs::remove_dir_all(&dir);
+    let _ = std::fs::remove_file(&moved);
+}
