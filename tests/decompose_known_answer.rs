@@ -11,6 +11,7 @@
 //! convex problem must show: the solver's error never rises, and a start at
 //! the optimum stays there.
 
+use dioptra::decompose::closed_form::{closed_form, MU};
 use dioptra::decompose::operator::{transfers, Images, Operator};
 use dioptra::decompose::{mse, solve};
 use dioptra::sim::eye_stack::AngularGrid;
@@ -112,6 +113,22 @@ fn one_plane_in_focus_is_the_clamped_weighted_mean() {
         history[0].mse > 1.5 * want_mse,
         "{} vs {want_mse}",
         history[0].mse
+    );
+
+    // The closed form alone: with every OTF 1 its per-bin system is
+    // (1 + MU) G = Σ_s w_s T_s, so it gives the weighted mean shrunk by
+    // 1 / (1 + MU), clamped: within MU of the answer (values under 1.4),
+    // f32 transforms aside.
+    let start: Images = vec![(0..3).map(|_| vec![0.5f32; W * H]).collect()];
+    let cf = closed_form(&op, &targets, &start, &[bound]);
+    let worst = cf[0]
+        .iter()
+        .zip(&want)
+        .flat_map(|(a, b)| a.iter().zip(b).map(|(p, q)| (p - q).abs()))
+        .fold(0.0f32, f32::max);
+    assert!(
+        worst <= (1.5 * MU) as f32 + 1e-5,
+        "closed form off by {worst}"
     );
 }
 

@@ -16,7 +16,12 @@ pub struct DecomposeArgs {
     /// decompose.json); written only if everything succeeds.
     #[arg(long)]
     pub out: PathBuf,
-    /// Iterations of the solver: the accuracy knob.
+    /// Where the solver starts: `closed-form` (the per-frequency least
+    /// squares, or the render's layers where those fit better) or `fista`
+    /// (the render's layers).
+    #[arg(long, value_enum, default_value = "closed-form")]
+    pub method: crate::decompose::problem::Method,
+    /// Iterations of the monotone FISTA after the start: the accuracy knob.
     #[arg(long, default_value_t = 20)]
     pub iterations: usize,
     /// Accommodation states in the fit.
@@ -64,6 +69,7 @@ pub fn parse_range(s: &str) -> Result<(f64, f64)> {
 
 pub fn run(a: &DecomposeArgs) -> Result<()> {
     let o = DecomposeOptions {
+        method: a.method,
         iterations: a.iterations,
         states: a.states,
         range_d: a.range.as_deref().map(parse_range).transpose()?,

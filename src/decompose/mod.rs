@@ -19,14 +19,18 @@
 //! 1/L with L the bound of [`operator::Operator::lipschitz`]. Each iteration
 //! costs one forward model at the new point and one adjoint at the momentum
 //! point; the model at the momentum point is a linear combination of models
-//! already computed. The start is the render's own (tent) layers.
+//! already computed.
 //!
-//! Why not the per-frequency closed form: with the layers in their own
-//! rasters (different angular pixel sizes), R_i does not commute with the
-//! Fourier transform, so the n x n system per frequency is not the exact
-//! normal equations; the gradient needs only the per-frequency
-//! multiply-accumulate ([`operator`]) and the clamp below, each one pass.
+//! **Start**: by default the per-frequency closed form of Mercier et al.
+//! 2017 ([`closed_form`]), or the render's own (tent) layers where those fit
+//! better. The closed form is not the exact answer: with the layers in their
+//! own rasters (different angular pixel sizes), R_i does not commute with
+//! the Fourier transform, so the n x n system per frequency is not the exact
+//! normal equations, and the bounds come after; the FISTA iterations refine
+//! it. The gradient needs only the per-frequency multiply-accumulate
+//! ([`operator`]) and the clamp below, each one pass.
 
+pub mod closed_form;
 pub mod operator;
 pub mod problem;
 

@@ -43,8 +43,22 @@ fn bad(key: &str, problem: String) -> anyhow::Error {
     .into()
 }
 
+/// Where the solver starts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, clap::ValueEnum, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Method {
+    /// The per-frequency closed form (src/decompose/closed_form.rs), or the
+    /// render's layers where those fit better, then the monotone FISTA.
+    #[default]
+    ClosedForm,
+    /// The monotone FISTA from the render's layers.
+    Fista,
+}
+
 #[derive(Clone, Debug)]
 pub struct DecomposeOptions {
+    pub method: Method,
+    /// Iterations of the monotone FISTA (after the closed form, its refinement).
     pub iterations: usize,
     pub states: usize,
     /// Accommodation range of the fit (D); None: the planes' range widened
@@ -58,6 +72,7 @@ pub struct DecomposeOptions {
 impl Default for DecomposeOptions {
     fn default() -> Self {
         DecomposeOptions {
+            method: Method::default(),
             iterations: 20,
             states: 5,
             range_d: None,
@@ -174,9 +189,13 @@ pub struct EyeProblem {
     pub op: Operator,
     pub targets: Images,
     pub start: Images,
+    pub start_from: Start,
     pub bounds: Vec<f32>,
     pub layer_sizes: Vec<[usize; 2]>,
+    /// Reading the render, the targets and the operator.
     pub setup_ms: f64,
+    /// Choosing the start (the closed form and the comparison).
+    pub start_ms: f64,
 }
 
 /// Per-plane upper bounds min(1, G_i / G_ref).
@@ -259,25 +278,54 @@ pub fn eye_problem_with(
     }
     let n = states_d.len();
     let transfers = super::operator::transfers(&plan, &g, pupil_m, &planes_d, &states_d);
+    let op = Operator {
+        transfers,
+        plan,
+        grid: g,
+        pupil_m,
+        planes_d,
+        states_d,
+        weights: vec![1.0 / n as f64; n],
+        resamplers,
+        channels: 3,
+    };
+    let bounds = bounds(cal);
+    let setup_ms = t0.elapsed().as_secs_f64() * 1e3;
+    let t1 = Instant::now();
+    let (start, start_from) = match o.method {
+        Method::Fista => (start, Start::Render),
+        Method::ClosedForm => {
+            // The better of the two by the objective: so the solver never
+            // ends worse than the render's own layers.
+            let cf = super::closed_form::closed_form(&op, &targets, &start, &bounds);
+            let err = |x: &Images| super::mse(&op.forward(x), &targets, &op.weights);
+            match err(&cf) <= err(&start) {
+                true => (cf, Start::ClosedForm),
+                false => (start, Start::Render),
+            }
+        }
+    };
     Ok(EyeProblem {
         eye,
-        op: Operator {
-            transfers,
-            plan,
-            grid: g,
-            pupil_m,
-            planes_d,
-            states_d,
-            weights: vec![1.0 / n as f64; n],
-            resamplers,
-            channels: 3,
-        },
+        op,
         targets,
         start,
-        bounds: bounds(cal),
+        start_from,
+        bounds,
         layer_sizes,
-        setup_ms: t0.elapsed().as_secs_f64() * 1e3,
+        setup_ms,
+        start_ms: t1.elapsed().as_secs_f64() * 1e3,
     })
+}
+
+/// What an eye's solve started from.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Start {
+    /// The render's (tent) layers.
+    Render,
+    /// The per-frequency closed form.
+    ClosedForm,
 }
 
 #[derive(Clone, Debug, serde::Serialize)]
@@ -285,6 +333,8 @@ pub struct EyeReport {
     pub eye: String,
     pub grid: [usize; 2],
     pub setup_ms: f64,
+    pub start_from: Start,
+    pub start_ms: f64,
     pub lipschitz_bound: f64,
     pub iterations: Vec<Iteration>,
     pub solve_ms: f64,
@@ -349,6 +399,8 @@ pub fn decompose_dir_to(
             eye: EYE_NAMES[eye].to_string(),
             grid: [p.op.grid.width, p.op.grid.height],
             setup_ms: p.setup_ms,
+            start_from: p.start_from,
+            start_ms: p.start_ms,
             lipschitz_bound: p.op.lipschitz(),
             iterations: history,
             solve_ms: t1.elapsed().as_secs_f64() * 1e3,
@@ -368,10 +420,11 @@ pub fn decompose_dir_to(
             states_d: fit_states(cal, o),
             pupil_mm: o.pupil_mm,
             bounds: bounds(cal),
-            method: if pupil_targets {
-                "monotone FISTA (projected gradient with momentum), step 1/L, from the render's layers; targets: the given retinal images (the pupil-sampled reference)"
-            } else {
-                "monotone FISTA (projected gradient with momentum), step 1/L, from the render's layers; targets: the depth-aware reference (frequency engine, RGB)"
+            method: match (o.method, pupil_targets) {
+                (Method::Fista, true) => "monotone FISTA (projected gradient with momentum), step 1/L, from the render's layers; targets: the given retinal images (the pupil-sampled reference)",
+                (Method::Fista, false) => "monotone FISTA (projected gradient with momentum), step 1/L, from the render's layers; targets: the depth-aware reference (frequency engine, RGB)",
+                (Method::ClosedForm, true) => "the per-frequency closed form (or the render's layers, whichever fits better: start_from), then monotone FISTA, step 1/L; targets: the given retinal images (the pupil-sampled reference)",
+                (Method::ClosedForm, false) => "the per-frequency closed form (or the render's layers, whichever fits better: start_from), then monotone FISTA, step 1/L; targets: the depth-aware reference (frequency engine, RGB)",
             },
             eyes,
             total_ms,

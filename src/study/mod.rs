@@ -471,7 +471,7 @@ fn optimal_rows(
             },
         );
         eyes.push((
-            p.setup_ms,
+            (p.setup_ms, p.start_from, p.start_ms),
             p.layer_sizes.clone(),
             p.op.lipschitz(),
             p.op.grid,
@@ -489,19 +489,23 @@ fn optimal_rows(
         let mut reports = Vec::new();
         let mut cpu_ms = 0.0;
         let mut fit = 0.0;
-        for (eye, (setup_ms, sizes, lipschitz, g, kept)) in eyes.iter().enumerate() {
+        for (eye, ((setup_ms, start_from, start_ms), sizes, lipschitz, g, kept)) in
+            eyes.iter().enumerate()
+        {
             let (_, x, history) = kept
                 .iter()
                 .find(|(k, _, _)| *k == n)
                 .context("a kept iterate")?;
             let solve_ms = history.last().map_or(0.0, |h| h.total_ms);
-            cpu_ms += setup_ms + solve_ms;
+            cpu_ms += setup_ms + start_ms + solve_ms;
             fit += history.last().map_or(0.0, |h| h.psnr_db) / EYE_NAMES.len() as f64;
             layers.push((x.clone(), sizes.clone()));
             reports.push(EyeReport {
                 eye: EYE_NAMES[eye].to_string(),
                 grid: [g.width, g.height],
                 setup_ms: *setup_ms,
+                start_from: *start_from,
+                start_ms: *start_ms,
                 lipschitz_bound: *lipschitz,
                 iterations: history.clone(),
                 solve_ms,
@@ -512,7 +516,7 @@ fn optimal_rows(
             states_d: fit_states(cal, &d),
             pupil_mm: o.pupil_mm,
             bounds: crate::decompose::problem::bounds(cal),
-            method: "monotone FISTA, the iterate after the given count of one run",
+            method: "the closed form or the render's layers (start_from), then monotone FISTA: the iterate after the given count of one run",
             eyes: reports,
             total_ms: cpu_ms,
             ms_per_iteration: 0.0,

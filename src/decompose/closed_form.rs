@@ -1,0 +1,146 @@
+//! The per-frequency closed form (Mercier et al. 2017) as the solver's
+//! start. On the eye's grid, with G_i the layers resampled there, every
+//! plane's blur is a convolution, so the regularised least-squares problem
+//! separates per spatial frequency f into a P x P system (P planes):
+//!
+//!   (Σ_s w_s h_s(f) h_s(f)ᵀ + μ I) Ĝ(f) = Σ_s w_s h_s(f) T̂_s(f),
+//!
+//! h_s(f) the planes' OTFs at state s (the simulator's own, so the start
+//! fits the eye the scoring uses), T̂_s the targets' spectra. The matrix is
+//! real and symmetric positive definite (μ > 0): a Cholesky solve per bin,
+//! in f64. The grid images go back into each layer's raster by normalised
+//! back-projection, L_i = R_iᵀ G_i / R_iᵀ 1 (a layer pixel no grid pixel
+//! sees keeps the start's value), and are clamped to [0, L_max,i].
+//!
+//! Not exact: the layers live in their own rasters (R_i does not commute
+//! with the transform, see the module docs of `super`), the transform's
+//! padding makes the per-bin problem a circular one, and the clamp comes
+//! after. The monotone FISTA from this start makes up for all three and
+//! never raises the objective.
+
+use super::operator::{Images, Operator};
+use rayon::prelude::*;
+use rustfft::num_complex::Complex32;
+
+/// The regulariser μ: small against the OTFs' |h| ≤ 1 and Σ w_s = 1, so
+/// bins every plane passes are solved nearly exactly, and bins no plane
+/// passes (beyond every blur's first zero) get a bounded, small answer.
+pub const MU: f64 = 1e-3;
+
+/// Each transfer's value at every bin of the operator's plan.
+fn otf_values(op: &Operator) -> Vec<Vec<Vec<f32>>> {
+    let ones = vec![Complex32::new(1.0, 0.0); op.plan.bins()];
+    op.transfers
+        .iter()
+        .map(|row| {
+            row.iter()
+                .map(|t| {
+                    let mut acc = op.plan.zero_spectrum();
+                    op.plan.accumulate_with(&mut acc, &ones, t);
+                    acc.iter().map(|c| c.re).collect()
+                })
+                .collect()
+        })
+        .collect()
+}
+
+/// Solves the P x P system `m` (row-major, symmetric positive definite)
+/// for the right-hand side `b` in place (Cholesky, f64).
+fn solve_spd(m: &mut [f64], b: &mut [[f64; 2]], p: usize) {
+    for j in 0..p {
+        let mut d = m[j * p + j];
+        for k in 0..j {
+            d -= m[j * p + k] * m[j * p + k];
+        }
+        let d = d.max(f64::MIN_POSITIVE).sqrt();
+        m[j * p + j] = d;
+        for i in j + 1..p {
+            let mut s = m[i * p + j];
+            for k in 0..j {
+                s -= m[i * p + k] * m[j * p + k];
+            }
+            m[i * p + j] = s / d;
+        }
+    }
+    for part in 0..2 {
+        for i in 0..p {
+            let mut s = b[i][part];
+            for k in 0..i {
+                s -= m[i * p + k] * b[k][part];
+            }
+            b[i][part] = s / m[i * p + i];
+        }
+        for i in (0..p).rev() {
+            let mut s = b[i][part];
+            for k in i + 1..p {
+                s -= m[k * p + i] * b[k][part];
+            }
+            b[i][part] = s / m[i * p + i];
+        }
+    }
+}
+
+/// The closed form's layers for `targets` ([state][channel] on the grid),
+/// in each layer's raster, clamped to `bounds`; `start` gives the pixels no
+/// grid pixel sees.
+pub fn closed_form(op: &Operator, targets: &Images, start: &Images, bounds: &[f32]) -> Images {
+    let (p, states) = (op.planes_d.len(), op.states_d.len());
+    let h = otf_values(op);
+    let bins = op.plan.bins();
+    let grid_px = op.grid.width * op.grid.height;
+    let seen: Vec<Vec<f32>> = op
+        .resamplers
+        .iter()
+        .map(|r| r.adjoint(&vec![1.0; grid_px]))
+        .collect();
+    let mut out: Images = start.clone();
+    for c in 0..op.channels {
+        let t: Vec<Vec<Complex32>> = (0..states)
+            .map(|s| op.plan.forward(&targets[s][c]))
+            .collect();
+        // Per bin: the system and its solution, plane by plane.
+        let mut g = vec![vec![Complex32::new(0.0, 0.0); bins]; p];
+        let solved: Vec<Vec<Complex32>> = (0..bins)
+            .into_par_iter()
+            .with_min_len(1024)
+            .map(|b| {
+                let mut m = vec![0.0f64; p * p];
+                let mut rhs = vec![[0.0f64; 2]; p];
+                for s in 0..states {
+                    let w = op.weights[s];
+                    let ts = t[s][b];
+                    for i in 0..p {
+                        let hi = h[s][i][b] as f64;
+                        rhs[i][0] += w * hi * ts.re as f64;
+                        rhs[i][1] += w * hi * ts.im as f64;
+                        for j in 0..p {
+                            m[i * p + j] += w * hi * h[s][j][b] as f64;
+                        }
+                    }
+                }
+                for i in 0..p {
+                    m[i * p + i] += MU;
+                }
+                solve_spd(&mut m, &mut rhs, p);
+                rhs.iter()
+                    .map(|v| Complex32::new(v[0] as f32, v[1] as f32))
+                    .collect()
+            })
+            .collect();
+        for (b, x) in solved.into_iter().enumerate() {
+            for i in 0..p {
+                g[i][b] = x[i];
+            }
+        }
+        for (i, gi) in g.into_iter().enumerate() {
+            let grid = op.plan.inverse(gi);
+            let back = op.resamplers[i].adjoint(&grid);
+            for ((o, &v), &n) in out[i][c].iter_mut().zip(&back).zip(&seen[i]) {
+                if n > 1e-6 {
+                    *o = (v / n).clamp(0.0, bounds[i]);
+                }
+            }
+        }
+    }
+    out
+}
