@@ -8,9 +8,16 @@
 //! h_s(f) the planes' OTFs at state s (the simulator's own, so the start
 //! fits the eye the scoring uses), T̂_s the targets' spectra. The matrix is
 //! real and symmetric positive definite (μ > 0): a Cholesky solve per bin,
-//! in f64. The grid images go back into each layer's raster by normalised
-//! back-projection, L_i = R_iᵀ G_i / R_iᵀ 1 (a layer pixel no grid pixel
-//! sees keeps the start's value), and are clamped to [0, L_max,i].
+//! in f64. It is solved for the start's residual (T_s minus the start's
+//! retinal image), so the correction, not the layers, passes through the
+//! grid: it goes back into each layer's raster by normalised
+//! back-projection, L_i = L0_i + R_iᵀ ΔG_i / R_iᵀ 1 (a layer pixel no grid
+//! pixel sees keeps the start's value), and the sum is clamped to
+//! [0, L_max,i], with the correction at full, half or quarter length,
+//! whichever fits best (the clamp comes after the unconstrained solve).
+//! The layers keep what their own rasters hold beyond the grid's pitch
+//! (solving for the layers themselves lost it: on the prototype's grid that
+//! start fitted worse than the tent's layers).
 //!
 //! Not exact: the layers live in their own rasters (R_i does not commute
 //! with the transform, see the module docs of `super`), the transform's
@@ -81,8 +88,8 @@ fn solve_spd(m: &mut [f64], b: &mut [[f64; 2]], p: usize) {
 }
 
 /// The closed form's layers for `targets` ([state][channel] on the grid),
-/// in each layer's raster, clamped to `bounds`; `start` gives the pixels no
-/// grid pixel sees.
+/// in each layer's raster, clamped to `bounds`: `start` corrected by the
+/// per-frequency least squares of its residual.
 pub fn closed_form(op: &Operator, targets: &Images, start: &Images, bounds: &[f32]) -> Images {
     let (p, states) = (op.planes_d.len(), op.states_d.len());
     let h = otf_values(op);
@@ -93,10 +100,24 @@ pub fn closed_form(op: &Operator, targets: &Images, start: &Images, bounds: &[f3
         .iter()
         .map(|r| r.adjoint(&vec![1.0; grid_px]))
         .collect();
-    let mut out: Images = start.clone();
+    // Solved for the start's residual, and added to the start: the layers
+    // keep what their own rasters hold beyond the grid's pitch.
+    let model = op.forward(start);
+    // The correction per layer and channel (0 where no grid pixel sees).
+    let mut delta: Images = start
+        .iter()
+        .map(|l| l.iter().map(|c| vec![0.0f32; c.len()]).collect())
+        .collect();
     for c in 0..op.channels {
         let t: Vec<Vec<Complex32>> = (0..states)
-            .map(|s| op.plan.forward(&targets[s][c]))
+            .map(|s| {
+                let r: Vec<f32> = targets[s][c]
+                    .iter()
+                    .zip(&model[s][c])
+                    .map(|(t, m)| t - m)
+                    .collect();
+                op.plan.forward(&r)
+            })
             .collect();
         // Per bin: the system and its solution, plane by plane.
         let mut g = vec![vec![Complex32::new(0.0, 0.0); bins]; p];
@@ -135,12 +156,44 @@ pub fn closed_form(op: &Operator, targets: &Images, start: &Images, bounds: &[f3
         for (i, gi) in g.into_iter().enumerate() {
             let grid = op.plan.inverse(gi);
             let back = op.resamplers[i].adjoint(&grid);
-            for ((o, &v), &n) in out[i][c].iter_mut().zip(&back).zip(&seen[i]) {
+            for ((d, &v), &n) in delta[i][c].iter_mut().zip(&back).zip(&seen[i]) {
                 if n > 1e-6 {
-                    *o = (v / n).clamp(0.0, bounds[i]);
+                    *d = v / n;
                 }
             }
         }
     }
-    out
+    // The clamp comes after the unconstrained solve: where it cuts much off,
+    // a shorter step along the correction can fit better. The best of three
+    // by the objective (a forward model each).
+    let step = |alpha: f32| -> Images {
+        start
+            .iter()
+            .zip(&delta)
+            .zip(bounds)
+            .map(|((l, d), &b)| {
+                l.iter()
+                    .zip(d)
+                    .map(|(lc, dc)| {
+                        lc.iter()
+                            .zip(dc)
+                            .map(|(&x, &dx)| (x + alpha * dx).clamp(0.0, b))
+                            .collect()
+                    })
+                    .collect()
+            })
+            .collect()
+    };
+    STEPS
+        .iter()
+        .map(|&a| {
+            let x = step(a);
+            (super::mse(&op.forward(&x), targets, &op.weights), x)
+        })
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, x)| x)
+        .expect("steps to try")
 }
+
+/// The lengths of the correction tried.
+const STEPS: [f32; 3] = [1.0, 0.5, 0.25];
