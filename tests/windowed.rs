@@ -489,9 +489,13 @@ fn a_compositor_that_dies_ends_the_run_with_one_line() {
     std::fs::remove_file(&onsets).ok();
 }
 
-/// The compositor's own period (ms): the median interval between frames it
-/// reports shown when they come as fast as FIFO takes them (`--unpaced`,
-/// no sync test), the reference the sync test's figures are checked against.
+/// The compositor's own period (ms): the lower quartile of the intervals
+/// between frames it reports shown when they come as fast as FIFO takes
+/// them (`--unpaced`, no sync test), the reference the sync test's figures
+/// are checked against. Not the median: Weston headless repaints on a
+/// timer, and a busy moment on the machine delays repaints, each interval
+/// then longer, never shorter (one full run here measured 26.6 ms by the
+/// median where the sync test then saw 25.2 ms, SD 0.03, three times).
 fn compositor_period_ms(w: &Weston, name: &str) -> f64 {
     let path = temp(name);
     let s = stats(
@@ -508,7 +512,9 @@ fn compositor_period_ms(w: &Weston, name: &str) -> f64 {
         &path,
     );
     std::fs::remove_file(&path).ok();
-    median(shown_intervals(&s)[10..].to_vec())
+    let mut v = shown_intervals(&s)[10..].to_vec();
+    v.sort_by(f64::total_cmp);
+    v[v.len() / 4]
 }
 
 /// tests/data/tiny.toml with its refresh set to `hz` and `extra` appended,
