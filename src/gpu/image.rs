@@ -167,6 +167,27 @@ impl Image {
         }
     }
 
+    /// A copy of every layer, whole, into an image of the same size (colour).
+    pub fn whole_copy(&self) -> vk::ImageCopy {
+        let all = vk::ImageSubresourceLayers {
+            aspect_mask: vk::ImageAspectFlags::COLOR,
+            mip_level: 0,
+            base_array_layer: 0,
+            layer_count: self.desc.layers,
+        };
+        vk::ImageCopy {
+            src_subresource: all,
+            src_offset: vk::Offset3D::default(),
+            dst_subresource: all,
+            dst_offset: vk::Offset3D::default(),
+            extent: vk::Extent3D {
+                width: self.desc.width,
+                height: self.desc.height,
+                depth: 1,
+            },
+        }
+    }
+
     pub fn layers_range(&self, first_layer: u32, count: u32) -> vk::ImageSubresourceRange {
         vk::ImageSubresourceRange::default()
             .aspect_mask(self.aspect)

@@ -61,17 +61,7 @@ impl BlitPass {
             layer_count: 1,
         };
         if target.format == d.format && target.extent == self.display.extent() {
-            let region = vk::ImageCopy {
-                src_subresource: layers,
-                src_offset: vk::Offset3D::default(),
-                dst_subresource: layers,
-                dst_offset: vk::Offset3D::default(),
-                extent: vk::Extent3D {
-                    width: d.width,
-                    height: d.height,
-                    depth: 1,
-                },
-            };
+            let region = self.display.whole_copy();
             unsafe {
                 self.device.raw.cmd_copy_image(
                     cmd,

@@ -49,24 +49,7 @@ impl ShownLayers {
         let src = ImageUse::new(&self.layers, Access::TransferRead);
         let dst = ImageUse::new(&self.colour, Access::TransferWrite);
         vec![Step::new(Some("scene"), vec![src, dst], move |cmd| {
-            let d = &self.layers.desc;
-            let all = vk::ImageSubresourceLayers {
-                aspect_mask: vk::ImageAspectFlags::COLOR,
-                mip_level: 0,
-                base_array_layer: 0,
-                layer_count: d.layers,
-            };
-            let region = vk::ImageCopy {
-                src_subresource: all,
-                src_offset: vk::Offset3D::default(),
-                dst_subresource: all,
-                dst_offset: vk::Offset3D::default(),
-                extent: vk::Extent3D {
-                    width: d.width,
-                    height: d.height,
-                    depth: 1,
-                },
-            };
+            let region = self.layers.whole_copy();
             unsafe {
                 self.device.raw.cmd_copy_image(
                     cmd,
