@@ -24,19 +24,21 @@ fn scratch(name: &str) -> PathBuf {
 
 const PLANES: [f64; 3] = [3.21, 2.54, 1.87];
 
-/// curves.csv's rows: (filter, pupil, cpd, simulated, apparent).
-fn rows(dir: &Path) -> Vec<(String, f64, f64, f64, f64)> {
+/// curves.csv's rows: (filter, pupil, cpd, simulated, apparent, real object).
+type Row = (String, f64, f64, f64, f64, f64);
+
+fn rows(dir: &Path) -> Vec<Row> {
     let text = std::fs::read_to_string(dir.join("curves.csv")).unwrap();
     let mut lines = text.lines();
     assert_eq!(
         lines.next(),
-        Some("filter,pupil_mm,cpd,simulated_d,apparent_d")
+        Some("filter,pupil_mm,cpd,simulated_d,apparent_d,real_object_d")
     );
     lines
         .map(|l| {
             let c: Vec<&str> = l.split(',').collect();
             let n = |i: usize| c[i].parse::<f64>().unwrap();
-            (c[0].to_string(), n(1), n(2), n(3), n(4))
+            (c[0].to_string(), n(1), n(2), n(3), n(4), n(5))
         })
         .collect()
 }
@@ -64,6 +66,9 @@ fn curves_are_simulate_atfs_points_and_the_rules_known_shapes() {
     let r = rows(&out);
     assert_eq!(r.len(), 2 * 2 * 2 * 121);
     assert!(r.iter().all(|x| x.4.is_finite()));
+    // The ideal eye in one wavelength is symmetric in defocus: it focuses a
+    // real object where it is.
+    assert!(r.iter().all(|x| x.5 == x.3), "real object moved");
     // Three points, by hand, as `simulate atf` gives them.
     for &(filter, pupil, cpd, k) in &[
         ("tent", 3.0, 2.0, 40usize),
@@ -148,7 +153,7 @@ fn curves_are_simulate_atfs_points_and_the_rules_known_shapes() {
             .filter(|x| {
                 x.0 == f && x.1 == p && x.2 == c && x.3 >= 1.87 - 1e-6 && x.3 <= 3.21 + 1e-6
             })
-            .map(|x| (x.4 - x.3).abs())
+            .map(|x| (x.4 - x.5).abs())
             .collect();
         let rms = (d.iter().map(|v| v * v).sum::<f64>() / d.len() as f64).sqrt();
         let worst = d.iter().cloned().fold(0.0, f64::max);
@@ -164,6 +169,71 @@ fn curves_are_simulate_atfs_points_and_the_rules_known_shapes() {
     }
     let png = image::open(out.join("curves.png")).unwrap();
     assert!(png.width() > 500 && png.height() > 500);
+    let _ = std::fs::remove_dir_all(&out);
+}
+
+/// The typical eye focuses a real object away from where it is (its
+/// spherical aberration), and the curves say where: each point's reference is
+/// `simulate atf --eye typical`'s `real_object_d`, and the summary's errors
+/// are against it.
+#[test]
+fn the_typical_eyes_curves_are_judged_against_its_own_focus() {
+    let out = scratch("typical");
+    let o = dioptra(&[
+        "simulate",
+        "atf-curves",
+        "--planes",
+        "3.21,2.54,1.87",
+        "--filters",
+        "tent",
+        "--cpds",
+        "16",
+        "--pupils-mm",
+        "3",
+        "--eye",
+        "typical",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let r = rows(&out);
+    assert_eq!(r.len(), 121);
+    let moved = r.iter().map(|x| (x.5 - x.3).abs()).fold(0.0, f64::max);
+    assert!(
+        moved > 0.05,
+        "the real object's focus moved at most {moved} D"
+    );
+    for k in [20usize, 60, 100] {
+        let x = &r[k];
+        let o = dioptra(&[
+            "simulate",
+            "atf",
+            "--planes",
+            "3.21,2.54,1.87",
+            "--filter",
+            "tent",
+            "--pupil-mm",
+            "3",
+            "--cpd",
+            "16",
+            "--eye",
+            "typical",
+            "--target-d",
+            &format!("{}", x.3),
+            "--json",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let real = v["real_object_d"].as_f64().unwrap();
+        let apparent = v["apparent_d"].as_f64().unwrap();
+        // The CSV's 6 decimals (and its simulated distance's).
+        assert!((real - x.5).abs() < 2e-5, "{x:?} vs {real}");
+        assert!((apparent - x.4).abs() < 2e-5, "{x:?} vs {apparent}");
+    }
+    let s: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(out.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(s["eye"], "typical");
+    assert_eq!(s["errors_against"], "real object");
     let _ = std::fs::remove_dir_all(&out);
 }
 

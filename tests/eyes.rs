@@ -242,10 +242,7 @@ fn bad_eye_files_name_the_file_and_key() {
         SimError::EyeFile(e) => assert_eq!(key_of(&e), "pupil_mm"),
         other => panic!("{other}"),
     }
-    assert!(matches!(
-        EyeModel::resolve("typical"),
-        Err(EyeFileError::TypicalUnavailable)
-    ));
+    assert_eq!(EyeModel::resolve("typical").unwrap(), EyeModel::typical());
     assert!(matches!(
         EyeModel::resolve("nonesuch"),
         Err(EyeFileError::UnknownName(_))
@@ -347,7 +344,10 @@ fn simulate_atf_eyes_and_light() {
     );
     assert_ne!(mono["apparent_d"], poly["apparent_d"]);
     // Errors: one line, naming what is wrong.
-    one_line_error(&[&base[..], &["--eye", "typical"]].concat(), "Thibos");
+    one_line_error(
+        &["--pupil-mm", "7", "--cpd", "8", "--eye", "typical"],
+        "builtin:typical: pupil_mm",
+    );
     one_line_error(&[&base[..], &["--eye", "nonesuch"]].concat(), "nonesuch");
     one_line_error(
         &["--pupil-mm", "7", "--cpd", "8", "--eye", &eye],

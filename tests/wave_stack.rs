@@ -297,7 +297,7 @@ fn simulate_stack_and_retina_eye_models_and_bad_eye_files() {
         (1, vec!["--eye-model", bad_s], "zernike_um.j12"),
         (0, vec!["--eye-model", small_s], "pupil_mm"),
         (0, vec!["--eye-model", "nosuch"], "--eye-model \"nosuch\""),
-        (1, vec!["--eye-model", "typical"], "--eye-model typical"),
+        (1, vec!["--eye-model", "nosuch"], "--eye-model \"nosuch\""),
         (
             0,
             vec!["--optics", "wave", "--engine", "spatial"],

@@ -33,7 +33,7 @@ pub struct AtfCurvesArgs {
     #[arg(long, value_delimiter = ',', default_value = "3,6")]
     pub pupils_mm: Vec<f64>,
     /// The eye, as `simulate atf --eye` takes it: `geometric` (the default),
-    /// `ideal` or an eye file (`.toml`).
+    /// `ideal`, `typical` or an eye file (`.toml`).
     #[arg(long)]
     pub eye: Option<String>,
     #[command(flatten)]
@@ -43,16 +43,14 @@ pub struct AtfCurvesArgs {
     pub out: PathBuf,
 }
 
-/// |apparent − simulated| over the simulated distances between the nearest
-/// and farthest plane (the rules' own range; beyond it every rule puts the
-/// image on the end plane), RMS and worst.
+/// |apparent − real object| over the simulated distances between the
+/// nearest and farthest plane (the rules' own range; beyond it every rule
+/// puts the image on the end plane), RMS and worst. The real object's focus
+/// is the simulated distance itself for a symmetric eye.
 fn errors(c: &AtfCurve, lo: f64, hi: f64) -> (f64, f64) {
-    let e: Vec<f64> = c
-        .truth_d
-        .iter()
-        .zip(&c.apparent_d)
-        .filter(|(t, _)| (lo - 1e-9..=hi + 1e-9).contains(*t))
-        .map(|(t, a)| (a - t).abs())
+    let e: Vec<f64> = (0..c.truth_d.len())
+        .filter(|&i| (lo - 1e-9..=hi + 1e-9).contains(&c.truth_d[i]))
+        .map(|i| (c.apparent_d[i] - c.reference_d(i)).abs())
         .collect();
     let n = e.len().max(1) as f64;
     (
@@ -113,9 +111,9 @@ pub fn run(a: &AtfCurvesArgs) -> Result<()> {
     let eye = &eyes[0].1;
     let lo = planes_d.iter().cloned().fold(f64::INFINITY, f64::min);
     let hi = planes_d.iter().cloned().fold(f64::NEG_INFINITY, f64::max);
-    let mut csv = String::from("filter,pupil_mm,cpd,simulated_d,apparent_d\n");
+    let mut csv = String::from("filter,pupil_mm,cpd,simulated_d,apparent_d,real_object_d\n");
     let mut table = format!(
-        "eye {} ({} optics): {}\n|apparent - simulated| over {lo:.2}-{hi:.2} D, RMS / worst (D):\n",
+        "eye {} ({} optics): {}\n|apparent - real object| over {lo:.2}-{hi:.2} D, RMS / worst (D):\n",
         eye.name(),
         eye.optics(),
         eye.effects().join("; ")
@@ -141,8 +139,9 @@ pub fn run(a: &AtfCurvesArgs) -> Result<()> {
                     "filter": f.to_string(), "pupil_mm": p, "cpd": c,
                     "rms_error_d": rms, "worst_error_d": worst,
                 }));
-                for (t, ap) in curve.truth_d.iter().zip(&curve.apparent_d) {
-                    let _ = writeln!(csv, "{f},{p},{c},{t:.6},{ap:.6}");
+                for (i, (t, ap)) in curve.truth_d.iter().zip(&curve.apparent_d).enumerate() {
+                    let real = curve.reference_d(i);
+                    let _ = writeln!(csv, "{f},{p},{c},{t:.6},{ap:.6},{real:.6}");
                 }
             }
             table.push('\n');
@@ -170,6 +169,7 @@ pub fn run(a: &AtfCurvesArgs) -> Result<()> {
         "eye": eye.name(),
         "effects": eye.effects(),
         "error_range_d": [lo, hi],
+        "errors_against": "real object",
         "curves_ms": ms,
         "errors": summary,
     });

@@ -6,6 +6,7 @@ use crate::optics::eye_model::EyeModel;
 use crate::optics::{DepthFilter, PlaneStack};
 use crate::render::output::write_file_atomic;
 use crate::sim::blur::Choice;
+use crate::sim::eye_optics::EyeOptics;
 use crate::sim::eye_stack;
 use crate::sim::otf::{self, geometric_effects, Eye, WeightedPlanes};
 use crate::sim::plot::{sweep_png, SweepPlot};
@@ -79,7 +80,8 @@ pub struct StackArgs {
     pub scene: Option<String>,
     /// The eye's optics model, as `simulate atf --eye` takes it: `geometric`
     /// (the default: the blur disc), `ideal` (wave optics, no aberrations;
-    /// the same as `--optics wave`) or an eye file (`.toml`). Wave optics:
+    /// the same as `--optics wave`), `typical` (Thibos et al. 2002's mean
+    /// eye, up to 6 mm) or an eye file (`.toml`). Wave optics:
     /// each plane's (and reference slice's) transfer function is the eye's
     /// OTF on the frequency grid (docs/simulation.md).
     #[arg(long)]
@@ -121,7 +123,8 @@ pub struct AtfArgs {
     #[arg(long, allow_negative_numbers = true)]
     pub target_d: f64,
     /// The eye: `geometric` (today's default), `ideal` (wave optics, no
-    /// aberrations), `typical` (not available: see docs/defocus.md) or an eye
+    /// aberrations), `typical` (the mean higher-order aberrations of 200
+    /// eyes, Thibos et al. 2002, pupils up to 6 mm) or an eye
     /// file (`.toml`: Zernike coefficients, pupil, wavelength, optional
     /// Stiles-Crawford). Aberrated eyes: the OTF along x, a vertical grating.
     #[arg(long)]
@@ -277,7 +280,8 @@ pub struct RetinaArgs {
     pub diffraction: bool,
     /// The eye's optics model, as `simulate atf --eye` takes it: `geometric`
     /// (the default: the blur disc), `ideal` (wave optics, no aberrations;
-    /// the same as `--optics wave`) or an eye file (`.toml`). Wave optics:
+    /// the same as `--optics wave`), `typical` (Thibos et al. 2002's mean
+    /// eye, up to 6 mm) or an eye file (`.toml`). Wave optics:
     /// each plane's (and reference slice's) transfer function is the eye's
     /// OTF on the frequency grid (docs/simulation.md).
     #[arg(long)]
@@ -416,6 +420,15 @@ fn atf(a: &AtfArgs) -> Result<()> {
             (focus, sweep, m.effects.clone())
         }
     };
+    // Where this eye focuses a real object at the target: the reference the
+    // apparent focus is judged against (moved by aberrations and LCA).
+    let real_object_d = match model {
+        None => a.target_d,
+        Some(_) => match choice.wave_eye(a.pupil_mm)? {
+            Some(w) => EyeOptics::Wave(Box::new(w)).real_object_d(a.pupil_mm, a.cpd, a.target_d)?,
+            None => a.target_d,
+        },
+    };
     // Only where asked: simulate what the run calls for.
     let vs = match a.vsotf {
         true => Some(atf_vsotf(
@@ -456,6 +469,7 @@ fn atf(a: &AtfArgs) -> Result<()> {
         let mut v = serde_json::json!({
             "apparent_d": focus.apparent_d,
             "peak_contrast": focus.peak_contrast,
+            "real_object_d": real_object_d,
             "effects": effects,
         });
         if let Some(vs) = &vs {
@@ -486,6 +500,13 @@ fn atf(a: &AtfArgs) -> Result<()> {
                 ""
             }
         );
+        if real_object_d != a.target_d {
+            println!(
+                "this eye focuses a real object at {} D best at {real_object_d:.4} D (apparent - real {:+.4} D)",
+                a.target_d,
+                focus.apparent_d - real_object_d
+            );
+        }
         println!("effects: {}", effects.join("; "));
         if let Some(vs) = &vs {
             println!(

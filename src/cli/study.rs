@@ -113,7 +113,8 @@ pub struct StudyArgs {
     pub shard: Option<String>,
     /// The eye the scores are for, as `simulate stack --eye-model` takes it:
     /// `geometric` (the default: the blur disc), `ideal` (wave optics, no
-    /// aberrations) or an eye file (`.toml`). Wave optics scores the focal
+    /// aberrations), `typical` (Thibos et al. 2002's mean eye, up to 6 mm)
+    /// or an eye file (`.toml`). Wave optics scores the focal
     /// stacks with the eye's OTF and finds the apparent focus with it; the
     /// decomposition still fits with the disc (the report says so).
     #[arg(long)]

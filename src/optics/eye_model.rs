@@ -4,16 +4,10 @@
 //!   `wave.rs`, defocus only).
 //! - `geometric`: the blur-disc model (`Optics::Geometric` in `sim::otf`);
 //!   no wavefront, so it has no entry here beyond its name.
-//! - `typical`: **not built in.** The issue asks for the mean Zernike
-//!   coefficients of Thibos, Hong, Bradley & Cheng 2002 (J. Opt. Soc. Am. A
-//!   19:2329, 200 cyclopleged eyes, 6 mm pupil). The published means could not
-//!   be read from any source available while this was written: the paper's
-//!   abstract (read) says only that "the population averages of Zernike
-//!   coefficients were nearly zero for all of the higher-order modes except
-//!   spherical aberration", without the number; ISETBio/ISETCam ship the
-//!   statistics as binary MATLAB files (`IASstats60.mat`), not readable here.
-//!   Rather than invent coefficients, `typical` is a typed error that says so;
-//!   a user with the table gives it as an eye file.
+//! - `typical`: the mean higher-order aberrations (orders 3-7) of the 200
+//!   eyes of the Indiana Aberration Study over a 6 mm pupil (Thibos, Hong,
+//!   Bradley & Cheng 2002), from `typical_eye.rs`, which says what it keeps
+//!   and why.
 //! - Eye files (TOML), every key checked:
 //!
 //!   ```toml
@@ -31,6 +25,7 @@
 //!   wavelength is the LCA of `chromatic.rs`. Any error is one
 //!   [`EyeFileError`] naming the file and the key.
 
+use super::typical_eye::{TYPICAL_6MM_UM, TYPICAL_PUPIL_MM};
 use super::zernike::{Coefficients, Mode, ZernikeError, MAX_INDEX};
 
 /// An eye's wavefront model, as named or read from a file.
@@ -59,13 +54,7 @@ pub enum EyeFileError {
         key: String,
         reason: String,
     },
-    #[error(
-        "--eye typical: the mean Zernike coefficients of Thibos, Hong, Bradley & Cheng 2002 \
-         could not be verified from a readable source and are not built in; give them as an \
-         eye file (docs/defocus.md, \"Eye models\")"
-    )]
-    TypicalUnavailable,
-    #[error("--eye {0:?}: not a named eye (ideal, geometric) nor a .toml eye file")]
+    #[error("--eye {0:?}: not a named eye (ideal, typical, geometric) nor a .toml eye file")]
     UnknownName(String),
 }
 
@@ -128,12 +117,30 @@ impl EyeModel {
             })
     }
 
-    /// `ideal`, `typical` (an error, see the module note) or a path to an
+    /// The `typical` eye (`typical_eye.rs`).
+    pub fn typical() -> Self {
+        let coefficients = Coefficients::from_osa(TYPICAL_PUPIL_MM, &TYPICAL_6MM_UM)
+            .expect("the built-in table holds finite values at valid indices");
+        EyeModel {
+            name: "typical".into(),
+            origin: "builtin:typical".into(),
+            source: Some(
+                "Indiana Aberration Study means, 200 eyes, 6 mm pupil (Thibos, Hong, Bradley & \
+                 Cheng 2002, JOSA A 19:2329), orders 3-7"
+                    .into(),
+            ),
+            coefficients: Some(coefficients),
+            wavelength_nm: None,
+            stiles_crawford_rho: 0.0,
+        }
+    }
+
+    /// `ideal`, `typical` or a path to an
     /// eye file. (`geometric` is not a wavefront: the caller handles it.)
     pub fn resolve(name: &str) -> Result<Self, EyeFileError> {
         match name {
             "ideal" => Ok(EyeModel::ideal()),
-            "typical" => Err(EyeFileError::TypicalUnavailable),
+            "typical" => Ok(EyeModel::typical()),
             path if path.ends_with(".toml") => EyeModel::load(std::path::Path::new(path)),
             other => Err(EyeFileError::UnknownName(other.to_string())),
         }

@@ -12,6 +12,7 @@ pub mod psf;
 pub mod pupil;
 pub mod quadrature;
 pub mod transfer;
+pub mod typical_eye;
 pub mod vsotf;
 pub mod wave;
 pub mod zernike;

@@ -32,6 +32,20 @@ pub struct AtfCurve {
     pub filter: String,
     pub truth_d: Vec<f64>,
     pub apparent_d: Vec<f64>,
+    /// Where the same eye focuses a real object at each `truth_d`
+    /// ([`EyeOptics::real_object_d`]): the curve a rule is judged against.
+    /// Equal to `truth_d` for a symmetric eye (and for study files written
+    /// before it was kept).
+    #[serde(default)]
+    pub real_d: Vec<f64>,
+}
+
+impl AtfCurve {
+    /// The reference at point `i`: the real object's focus, or the true
+    /// distance where none was kept.
+    pub fn reference_d(&self, i: usize) -> f64 {
+        self.real_d.get(i).copied().unwrap_or(self.truth_d[i])
+    }
 }
 
 /// The curves for `rules` at each of `cpds` over the planes `planes_d` and
@@ -52,6 +66,10 @@ pub fn curves(
         .collect();
     let mut out = Vec::new();
     for &cpd in cpds {
+        let real_d = truth
+            .iter()
+            .map(|&d| eye.real_object_d(pupil_mm, cpd, d))
+            .collect::<Result<Vec<f64>>>()?;
         for &kind in rules {
             let apparent_d = truth
                 .iter()
@@ -62,6 +80,7 @@ pub fn curves(
                 filter: kind.to_string(),
                 truth_d: truth.clone(),
                 apparent_d,
+                real_d: real_d.clone(),
             });
         }
     }

@@ -1,6 +1,8 @@
 //! `simulate atf-curves --out DIR`'s curves.png: apparent against simulated
 //! focal distance, one panel per pupil (rows) and frequency (columns), one
-//! line per rule, the identity dashed and the planes as grey verticals. The
+//! line per rule, the identity dashed grey, the eye's focus on a real object
+//! dashed black where it is not the identity, and the planes as grey
+//! verticals. The
 //! y axis of every panel is scaled to the curves it holds.
 
 use super::atf_curves::AtfCurve;
@@ -69,7 +71,7 @@ pub fn atf_curves_png(
             let (x0, x1) = crate::plot::data_range(xs, 0.05);
             let ys = here
                 .iter()
-                .flat_map(|(_, c)| c.apparent_d.iter().copied())
+                .flat_map(|(_, c)| c.apparent_d.iter().chain(&c.real_d).copied())
                 .chain([x0, x1]);
             let (y0, y1) = crate::plot::data_range(ys, 0.05);
             let mut b = ChartBuilder::on(area);
@@ -94,6 +96,16 @@ pub fn atf_curves_png(
                 4,
                 RGBColor(150, 150, 150).stroke_width(1),
             ))?;
+            if let Some((_, c)) = here.first() {
+                if c.real_d.len() == c.truth_d.len() && c.real_d != c.truth_d {
+                    chart.draw_series(DashedLineSeries::new(
+                        c.truth_d.iter().copied().zip(c.real_d.iter().copied()),
+                        6,
+                        4,
+                        BLACK.stroke_width(1),
+                    ))?;
+                }
+            }
             for &p in planes_d {
                 chart.draw_series(LineSeries::new([(p, y0), (p, y1)], RGBColor(215, 215, 215)))?;
             }

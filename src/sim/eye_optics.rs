@@ -65,6 +65,44 @@ impl EyeOptics {
         "geometric"
     }
 
+    /// Whether |OTF| is even in defocus, so that a real object is seen
+    /// sharpest where it is: the disc, and an aberration-free wave eye in
+    /// light of the one wavelength its accommodation is stated at. Any
+    /// aberration (spherical above all) or LCA breaks the symmetry.
+    pub fn is_symmetric(&self) -> bool {
+        match self {
+            EyeOptics::Geometric => true,
+            EyeOptics::Wave(w) => {
+                !w.model.has_aberrations()
+                    && w.light.samples.len() == 1
+                    && w.light.samples[0].0 == w.reference_nm
+            }
+        }
+    }
+
+    /// Where this eye focuses a real `cpd` sinusoid at `target_d` (one plane
+    /// there, weight 1): the reference an apparent focus is judged against,
+    /// as Ravikumar, Akeley & Banks 2011 judged theirs. `target_d` itself for
+    /// a symmetric eye ([`EyeOptics::is_symmetric`]); otherwise the peak over
+    /// target ± 1 D. The typical eye's spherical aberration puts it 0.2 D
+    /// nearer than the target at 2–3 mm and 16 cpd (tests/typical_eye.rs).
+    pub fn real_object_d(&self, pupil_mm: f64, cpd: f64, target_d: f64) -> Result<f64> {
+        if self.is_symmetric() {
+            return Ok(target_d);
+        }
+        let plane = WeightedPlanes {
+            diopters: vec![target_d],
+            weights: vec![1.0],
+        };
+        self.apparent_d(
+            pupil_mm,
+            cpd,
+            &plane,
+            (target_d - 1.0).max(0.0),
+            target_d + 1.0,
+        )
+    }
+
     /// The apparent focal distance (D) of a `cpd` sinusoid through `planes`,
     /// the peak of the retinal contrast over accommodation in [lo, hi], for
     /// a `pupil_mm` pupil.

@@ -51,7 +51,10 @@ impl GratingTarget {
     }
 }
 
-/// The worst |apparent - true| (D) over `depths_d`, and the depth it is at.
+/// The worst |apparent - real| (D) over `depths_d`, and the depth it is at:
+/// the apparent focus against where the same eye focuses a real object at
+/// that depth ([`EyeOptics::real_object_d`]; the depth itself for the disc
+/// and the monochromatic ideal eye).
 pub fn analytic_worst(
     stack: &PlaneStack,
     kind: DepthFilter,
@@ -62,7 +65,8 @@ pub fn analytic_worst(
 ) -> Result<(f64, f64)> {
     let mut worst = (0.0f64, f64::NAN);
     for &d in depths_d {
-        let e = analytic_apparent_d(stack, kind, pupil_mm, cpd, d, eye)? - d;
+        let e = analytic_apparent_d(stack, kind, pupil_mm, cpd, d, eye)?
+            - eye.real_object_d(pupil_mm, cpd, d)?;
         if worst.1.is_nan() || e.abs() > worst.0.abs() {
             worst = (e, d);
         }

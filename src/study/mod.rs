@@ -167,12 +167,14 @@ pub struct Row {
     /// The decomposition's own objective over its fit states (RGB PSNR, dB),
     /// mean of the eyes.
     pub fit_psnr_db: Option<f64>,
-    /// Worst |apparent - true| (D) over the scene's depths at ATF_CPDS
-    /// (analytic; None where the filter has no per-depth weights).
+    /// Worst |apparent - real| (D) over the scene's depths at ATF_CPDS
+    /// (analytic; None where the filter has no per-depth weights): against
+    /// where the study's eye focuses a real object at that depth
+    /// (`EyeOptics::real_object_d`: the depth itself for a symmetric eye).
     pub atf_error_d: Vec<Option<f64>>,
     /// The depths the ATF error is the worst over (D).
     pub depths_d: Vec<f64>,
-    /// Measured on a grating scene: worst over eyes of apparent - true (D).
+    /// Measured on a grating scene: worst over eyes of apparent - real (D).
     pub grating_error_d: Option<f64>,
     pub intensity_rms: f64,
     pub intensity_max: f64,
@@ -374,12 +376,16 @@ fn row(
                 .map(|(e, _)| Some(e.abs())),
         })
         .collect::<Result<Vec<_>>>()?;
-    let grating_error_d = scene.grating.as_ref().and_then(|g| {
-        s.eyes
-            .iter()
-            .filter_map(|e| e.grating_apparent_d.map(|a| a - g.diopters))
-            .max_by(|a, b| a.abs().total_cmp(&b.abs()))
-    });
+    let grating_error_d = match scene.grating.as_ref() {
+        Some(g) => {
+            let real = o.eye.real_object_d(o.pupil_mm, g.cpd, g.diopters)?;
+            s.eyes
+                .iter()
+                .filter_map(|e| e.grating_apparent_d.map(|a| a - real))
+                .max_by(|a, b| a.abs().total_cmp(&b.abs()))
+        }
+        None => None,
+    };
     let worst = |f: fn(&EyeScores) -> f64| s.eyes.iter().map(f).fold(f64::INFINITY, f64::min);
     let mean = |f: fn(&EyeScores) -> f64| s.eyes.iter().map(f).sum::<f64>() / s.eyes.len() as f64;
     Ok(Row {
