@@ -85,7 +85,7 @@ impl EyeOptics {
     /// as Ravikumar, Akeley & Banks 2011 judged theirs. `target_d` itself for
     /// a symmetric eye ([`EyeOptics::is_symmetric`]); otherwise the peak over
     /// target ± 1 D. The typical eye's spherical aberration puts it 0.2 D
-    /// nearer than the target at 2–3 mm and 16 cpd (tests/typical_eye.rs).
+    /// farther than the target at 2–3 mm and 16 cpd (tests/typical_eye.rs).
     pub fn real_object_d(&self, pupil_mm: f64, cpd: f64, target_d: f64) -> Result<f64> {
         if self.is_symmetric() {
             return Ok(target_d);
