@@ -8,6 +8,7 @@ use super::eye_optics::EyeOptics;
 use super::otf::{search_range, WeightedPlanes};
 use crate::optics::{DepthFilter, PlaneStack};
 use anyhow::Result;
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 /// The analytic apparent distance (D) of a point at `target_d` under `kind`.
@@ -49,7 +50,10 @@ impl AtfCurve {
 }
 
 /// The curves for `rules` at each of `cpds` over the planes `planes_d` and
-/// 0.4 D beyond them, 121 distances, for `eye`.
+/// 0.4 D beyond them, 121 distances, for `eye`: one focuser per
+/// frequency ([`EyeOptics::focuser`]), built for the widest search any point
+/// asks for, and the
+/// points in parallel.
 pub fn curves(
     planes_d: &[f64],
     rules: &[DepthFilter],
@@ -64,22 +68,36 @@ pub fn curves(
     let truth: Vec<f64> = (0..n)
         .map(|i| lo + (hi - lo) * i as f64 / (n - 1) as f64)
         .collect();
+    // Every search: a rule's planes over search_range (all within [lo, hi],
+    // widened by at most their extent or 0.5 D), a real object over ±1 D.
+    let margin = (hi - lo).max(1.0);
+    let (a0, a1) = ((lo - margin).max(0.0), hi + margin);
+    let reach = (hi - a0).max(a1 - lo);
     let mut out = Vec::new();
     for &cpd in cpds {
-        let real_d = truth
-            .iter()
-            .map(|&d| eye.real_object_d(pupil_mm, cpd, d))
-            .collect::<Result<Vec<f64>>>()?;
-        for &kind in rules {
-            let apparent_d = truth
-                .iter()
-                .map(|&d| analytic_apparent_d(&stack, kind, pupil_mm, cpd, d, eye))
-                .collect::<Result<Vec<f64>>>()?;
+        let focus = eye.focuser(pupil_mm, cpd, reach)?;
+        let points = truth
+            .par_iter()
+            .map(|&d| {
+                let real = focus.real_object_d(d)?;
+                let rules = rules
+                    .iter()
+                    .map(|&kind| {
+                        let planes = WeightedPlanes::filtered(&stack, kind, d)?;
+                        let (lo, hi) = search_range(&planes, d);
+                        focus.apparent_d(&planes, lo, hi)
+                    })
+                    .collect::<Result<Vec<f64>>>()?;
+                Ok((real, rules))
+            })
+            .collect::<Result<Vec<(f64, Vec<f64>)>>>()?;
+        let real_d: Vec<f64> = points.iter().map(|p| p.0).collect();
+        for (k, &kind) in rules.iter().enumerate() {
             out.push(AtfCurve {
                 cpd,
                 filter: kind.to_string(),
                 truth_d: truth.clone(),
-                apparent_d,
+                apparent_d: points.iter().map(|p| p.1[k]).collect(),
                 real_d: real_d.clone(),
             });
         }

@@ -90,17 +90,8 @@ impl EyeOptics {
         if self.is_symmetric() {
             return Ok(target_d);
         }
-        let plane = WeightedPlanes {
-            diopters: vec![target_d],
-            weights: vec![1.0],
-        };
-        self.apparent_d(
-            pupil_mm,
-            cpd,
-            &plane,
-            (target_d - 1.0).max(0.0),
-            target_d + 1.0,
-        )
+        let (plane, lo, hi) = real_object(target_d);
+        self.apparent_d(pupil_mm, cpd, &plane, lo, hi)
     }
 
     /// The apparent focal distance (D) of a `cpd` sinusoid through `planes`,
@@ -124,6 +115,82 @@ impl EyeOptics {
             }
         })
     }
+
+    /// This eye at one pupil and frequency, built once for many searches
+    /// whose plane defocus stays within `reach` diopters (an aberrated eye's
+    /// chord integrals are the cost: `simulate atf-curves` builds one per
+    /// frequency, not one per point).
+    pub fn focuser(&self, pupil_mm: f64, cpd: f64, reach: f64) -> Result<Focuser> {
+        let eye = Eye::new(pupil_mm, cpd);
+        Ok(Focuser {
+            symmetric: self.is_symmetric(),
+            reach,
+            optics: match self {
+                EyeOptics::Geometric => FocusOptics::Disc(eye),
+                EyeOptics::Wave(w) => FocusOptics::Model(ModelEye::with_reach(
+                    &eye,
+                    &w.model,
+                    &w.light,
+                    w.reference_nm,
+                    reach,
+                )?),
+            },
+        })
+    }
+}
+
+/// One eye at one pupil and frequency ([`EyeOptics::focuser`]).
+pub struct Focuser {
+    symmetric: bool,
+    reach: f64,
+    optics: FocusOptics,
+}
+
+enum FocusOptics {
+    Disc(Eye),
+    Model(ModelEye),
+}
+
+impl Focuser {
+    /// [`EyeOptics::apparent_d`] for this pupil and frequency; a search
+    /// that asks for more defocus than the reach is refused.
+    pub fn apparent_d(&self, planes: &WeightedPlanes, lo: f64, hi: f64) -> Result<f64> {
+        let need = planes
+            .diopters
+            .iter()
+            .map(|&d| (d - lo).abs().max((d - hi).abs()))
+            .fold(0.0, f64::max);
+        anyhow::ensure!(
+            need <= self.reach + 1e-12,
+            "a search needs {need} D of defocus, the eye was built for {} D",
+            self.reach
+        );
+        Ok(match &self.optics {
+            FocusOptics::Disc(eye) => apparent_focus_in(eye, planes, lo, hi)?.apparent_d,
+            FocusOptics::Model(m) => m.apparent_focus_in(planes, lo, hi)?.apparent_d,
+        })
+    }
+
+    /// [`EyeOptics::real_object_d`] for this pupil and frequency.
+    pub fn real_object_d(&self, target_d: f64) -> Result<f64> {
+        if self.symmetric {
+            return Ok(target_d);
+        }
+        let (plane, lo, hi) = real_object(target_d);
+        self.apparent_d(&plane, lo, hi)
+    }
+}
+
+/// A real object at `target_d` and the range its focus is searched over.
+fn real_object(target_d: f64) -> (WeightedPlanes, f64, f64) {
+    (
+        WeightedPlanes {
+            diopters: vec![target_d],
+            weights: vec![1.0],
+        },
+        (target_d - 1.0).max(0.0),
+        target_d + 1.0,
+    )
 }
 
 #[cfg(test)]

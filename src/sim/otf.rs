@@ -550,7 +550,25 @@ impl ModelEye {
         lo: f64,
         hi: f64,
     ) -> Result<Self, SimError> {
+        let reach = max_plane_defocus(planes, lo, hi);
+        ModelEye::with_reach(eye, model, light, reference_nm, reach)
+    }
+
+    /// [`ModelEye::new`] good for any plane defocus up to `reach` diopters
+    /// (before LCA): one eye for many searches (`simulate atf-curves`).
+    pub fn with_reach(
+        eye: &Eye,
+        model: &EyeModel,
+        light: &Light,
+        reference_nm: f64,
+        reach: f64,
+    ) -> Result<Self, SimError> {
         eye.check()?;
+        if !(reach.is_finite() && reach >= 0.0) {
+            return Err(SimError::Invalid(format!(
+                "defocus reach must be finite and >= 0, got {reach} D"
+            )));
+        }
         if !(reference_nm.is_finite() && reference_nm > 250.0) {
             return Err(SimError::Invalid(format!(
                 "reference wavelength must be finite and > 250 nm, got {reference_nm}"
@@ -563,7 +581,6 @@ impl ModelEye {
         let pupil_mm = eye.pupil_m * 1e3;
         let coefficients = model.coefficients_at(pupil_mm)?;
         let nu = cpd_to_cycles_per_radian(eye.cpd);
-        let reach = max_plane_defocus(planes, lo, hi);
         let aberrated = model.has_aberrations();
         let mut components = Vec::with_capacity(light.samples.len());
         for &(nm, weight) in &light.samples {

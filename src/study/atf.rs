@@ -64,9 +64,38 @@ pub fn analytic_worst(
     eye: &EyeOptics,
 ) -> Result<(f64, f64)> {
     let mut worst = (0.0f64, f64::NAN);
+    // An asymmetric eye is built once for every depth (its chord integrals
+    // are the cost); the others as `simulate atf` builds them, per depth.
+    let focuser = match eye.is_symmetric() || depths_d.is_empty() {
+        true => None,
+        false => {
+            let reach = depths_d
+                .iter()
+                .map(|&d| {
+                    let planes = WeightedPlanes::filtered(stack, kind, d)?;
+                    let (lo, hi) = search_range(&planes, d);
+                    Ok(planes
+                        .diopters
+                        .iter()
+                        .chain([&(d - 1.0).max(0.0), &(d + 1.0)])
+                        .map(|&p| (p - lo).abs().max((p - hi).abs()).max(1.0))
+                        .fold(0.0, f64::max))
+                })
+                .collect::<Result<Vec<f64>>>()?
+                .into_iter()
+                .fold(0.0, f64::max);
+            Some(eye.focuser(pupil_mm, cpd, reach)?)
+        }
+    };
     for &d in depths_d {
-        let e = analytic_apparent_d(stack, kind, pupil_mm, cpd, d, eye)?
-            - eye.real_object_d(pupil_mm, cpd, d)?;
+        let e = match &focuser {
+            None => analytic_apparent_d(stack, kind, pupil_mm, cpd, d, eye)? - d,
+            Some(f) => {
+                let planes = WeightedPlanes::filtered(stack, kind, d)?;
+                let (lo, hi) = search_range(&planes, d);
+                f.apparent_d(&planes, lo, hi)? - f.real_object_d(d)?
+            }
+        };
         if worst.1.is_nan() || e.abs() > worst.0.abs() {
             worst = (e, d);
         }
