@@ -693,10 +693,13 @@ fn fuzz_calibration_csv_table() {
             .collect::<String>()
             .into_bytes(),
     );
-    seeds.extend(read_seeds(&files_under(
-        &root().join("tests/data"),
-        &["csv"],
-    )));
+    // Every transfer table the tests hold; not the eye statistics of
+    // tests/data/eyes, a CSV of another kind.
+    let tables: Vec<PathBuf> = files_under(&root().join("tests/data"), &["csv"])
+        .into_iter()
+        .filter(|p| !p.starts_with(root().join("tests/data/eyes")))
+        .collect();
+    seeds.extend(read_seeds(&tables));
     fuzz("csv", &seeds, CSV_TOKENS, true, |input| {
         let dir = scratch("csv", false);
         std::fs::write(dir.join("near.csv"), input).unwrap();

@@ -14,7 +14,7 @@
 //! an optimal row scored by a wave eye is the geometric fit seen by that eye,
 //! and the report says so ([`EyeOptics::fit_optics`]).
 
-use super::otf::{apparent_focus_in, Eye, ModelEye, WeightedPlanes};
+use super::otf::{apparent_focus_in, max_plane_defocus, Eye, ModelEye, WeightedPlanes};
 use super::wave_grid::WaveEye;
 use anyhow::Result;
 
@@ -155,11 +155,7 @@ impl Focuser {
     /// [`EyeOptics::apparent_d`] for this pupil and frequency; a search
     /// that asks for more defocus than the reach is refused.
     pub fn apparent_d(&self, planes: &WeightedPlanes, lo: f64, hi: f64) -> Result<f64> {
-        let need = planes
-            .diopters
-            .iter()
-            .map(|&d| (d - lo).abs().max((d - hi).abs()))
-            .fold(0.0, f64::max);
+        let need = max_plane_defocus(planes, lo, hi);
         anyhow::ensure!(
             need <= self.reach + 1e-12,
             "a search needs {need} D of defocus, the eye was built for {} D",

@@ -529,7 +529,7 @@ pub struct ModelEye {
 }
 
 /// The largest |defocus| the search over [lo, hi] asks of a plane.
-fn max_plane_defocus(planes: &WeightedPlanes, lo: f64, hi: f64) -> f64 {
+pub fn max_plane_defocus(planes: &WeightedPlanes, lo: f64, hi: f64) -> f64 {
     planes
         .diopters
         .iter()

@@ -17,7 +17,7 @@ use crate::optics::{DepthFilter, PlaneStack};
 pub use crate::sim::atf_curves::analytic_apparent_d;
 use crate::sim::eye_optics::EyeOptics;
 use crate::sim::eye_stack::{load_eye, EyeStack};
-use crate::sim::otf::{search_range, WeightedPlanes};
+use crate::sim::otf::{max_plane_defocus, search_range, WeightedPlanes};
 use anyhow::Result;
 use std::path::Path;
 
@@ -69,21 +69,13 @@ pub fn analytic_worst(
     let focuser = match eye.is_symmetric() || depths_d.is_empty() {
         true => None,
         false => {
-            let reach = depths_d
-                .iter()
-                .map(|&d| {
-                    let planes = WeightedPlanes::filtered(stack, kind, d)?;
-                    let (lo, hi) = search_range(&planes, d);
-                    Ok(planes
-                        .diopters
-                        .iter()
-                        .chain([&(d - 1.0).max(0.0), &(d + 1.0)])
-                        .map(|&p| (p - lo).abs().max((p - hi).abs()).max(1.0))
-                        .fold(0.0, f64::max))
-                })
-                .collect::<Result<Vec<f64>>>()?
-                .into_iter()
-                .fold(0.0, f64::max);
+            // Each depth's rule search, and its real object's (1 D).
+            let mut reach: f64 = 1.0;
+            for &d in depths_d {
+                let planes = WeightedPlanes::filtered(stack, kind, d)?;
+                let (lo, hi) = search_range(&planes, d);
+                reach = reach.max(max_plane_defocus(&planes, lo, hi));
+            }
             Some(eye.focuser(pupil_mm, cpd, reach)?)
         }
     };
