@@ -431,45 +431,6 @@ fn a_wave_eye_scores_as_simulate_stack_and_atf_do() {
     // atf.png's curves are the run's eye's.
     let curve = |r: &Value| r["atf_curves"][0]["apparent_d"].clone();
     assert_ne!(curve(&w), curve(&g));
-    // The typical eye focuses a real object away from where it is: the
-    // study's error is against that focus, as `simulate atf` reports it (the
-    // study builds the eye once for all depths: agreement to the search's
-    // precision, not bit for bit).
-    let typical = tmp("w-typical");
-    let t = study(&typical, &["--eye-model", "typical"]);
-    assert_eq!(t["eye"], "typical");
-    let o = dioptra(
-        &[
-            "simulate",
-            "atf",
-            "--calibration",
-            laptop,
-            "--cpd",
-            "8",
-            "--target-d",
-            "2.2",
-            "--pupil-mm",
-            "4",
-            "--eye",
-            "typical",
-            "--json",
-        ],
-        &[],
-    );
-    ok(&o);
-    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
-    let real = f(&v, "real_object_d");
-    assert!(
-        (real - 2.2).abs() > 1e-3,
-        "the typical eye focused 2.2 D at {real} D"
-    );
-    let by_hand = (f(&v, "apparent_d") - real).abs();
-    let row = t["rows"][0]["atf_error_d"][2].as_f64().unwrap();
-    assert!(
-        (row - by_hand).abs() < 1e-6,
-        "typical: study {row} D, simulate atf {by_hand} D"
-    );
-    let _ = std::fs::remove_dir_all(typical);
     for d in [render, stack, wave, disc] {
         let _ = std::fs::remove_dir_all(d);
     }

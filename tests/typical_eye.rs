@@ -198,3 +198,64 @@ fn the_real_object_reference_absorbs_a_pure_defocus() {
         }
     }
 }
+
+/// The study's ATF error (`study::atf::analytic_worst`, which builds an
+/// asymmetric eye once for all depths) under the typical eye is
+/// `simulate atf --eye typical`'s |apparent − real_object_d| (one eye per
+/// call), to the search's precision. (The study itself under the typical eye
+/// is not run here: its focal stacks' exact aberrated tables take minutes
+/// even on a small grid, BENCHMARKS.md "The typical eye".)
+#[test]
+fn the_studys_atf_error_under_the_typical_eye_is_simulate_atfs() {
+    use dioptra::optics::{DepthFilter, PlaneStack};
+    use dioptra::sim::eye_optics::EyeOptics;
+    use dioptra::sim::wave_grid::WaveEye;
+    use dioptra::study::atf::analytic_worst;
+    let mono = Light::monochromatic(555.0).unwrap();
+    let eye = EyeOptics::Wave(Box::new(
+        WaveEye::new(4.0, EyeModel::typical(), mono, 555.0).unwrap(),
+    ));
+    let stack = PlaneStack::new(vec![3.21, 2.54, 1.87]).unwrap();
+    let depths = [1.9, 2.2, 2.8, 3.1];
+    let (worst, at) = analytic_worst(&stack, DepthFilter::Tent, 4.0, 8.0, &depths, &eye).unwrap();
+    let by_hand = |d: f64| {
+        let o = std::process::Command::new(env!("CARGO_BIN_EXE_dioptra"))
+            .args([
+                "simulate",
+                "atf",
+                "--planes",
+                "3.21,2.54,1.87",
+                "--filter",
+                "tent",
+                "--cpd",
+                "8",
+                "--pupil-mm",
+                "4",
+                "--eye",
+                "typical",
+                "--json",
+                "--target-d",
+            ])
+            .arg(format!("{d}"))
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let real = v["real_object_d"].as_f64().unwrap();
+        assert!(
+            (real - d).abs() > 1e-3,
+            "the typical eye focused {d} D at {real} D"
+        );
+        v["apparent_d"].as_f64().unwrap() - real
+    };
+    let errors: Vec<f64> = depths.iter().map(|&d| by_hand(d)).collect();
+    let k = (0..depths.len())
+        .max_by(|&a, &b| errors[a].abs().total_cmp(&errors[b].abs()))
+        .unwrap();
+    assert_eq!(at, depths[k]);
+    assert!(
+        (worst - errors[k]).abs() < 1e-6,
+        "study {worst} D, simulate atf {} D",
+        errors[k]
+    );
+}
