@@ -50,10 +50,9 @@ impl AtfCurve {
 }
 
 /// The curves for `rules` at each of `cpds` over the planes `planes_d` and
-/// 0.4 D beyond them, 121 distances, for `eye`: one focuser per
-/// frequency ([`EyeOptics::focuser`]), built for the widest search any point
-/// asks for, and the
-/// points in parallel.
+/// 0.4 D beyond them, 121 distances, for `eye`: one focuser per frequency
+/// ([`EyeOptics::focuser`]), built for the widest search any point asks
+/// for, and the points in parallel.
 pub fn curves(
     planes_d: &[f64],
     rules: &[DepthFilter],
