@@ -89,80 +89,97 @@ fn shown_intervals(s: &serde_json::Value) -> Vec<f64> {
 }
 
 /// Weston reports when each frame was shown (wp_presentation). The paced
-/// run, which starts each frame as late as it may, must keep the
-/// compositor's period as the run measured it at start (median interval
-/// within 2 %: the median moves only if over half the intervals are late),
-/// be no slower than FIFO alone (`--unpaced`, within 2 %), and its period
-/// estimate must agree too. The output is the
-/// calibration's monitor size, so the window is that size. Both runs at a
-/// set GPU load of 60 % of the refresh (`--gpu-load`): the flat pattern's
-/// frame alone (present pass and blit) is about a fifth of the refresh
-/// here and would be some three fifths on a machine three times slower, so
-/// the load is the same on either, and 40 % of the period is left that
-/// a paced frame can start later by.
+/// runs, which start each frame as late as they may, must keep the
+/// compositor's period as each run measured it at start (pooled median
+/// interval within 2 %: the median moves only if over half the intervals
+/// are late), be no slower than FIFO alone (`--unpaced`, within 2 %), and
+/// their period estimates must agree too. The output is the calibration's
+/// monitor size, so the window is that size. All at a set GPU load of 60 %
+/// of the refresh (`--gpu-load`), so the load is the same on a fast machine
+/// and a slow one, and 40 % of the period is left that a paced frame can
+/// start later by. Lavapipe's GPU is the CPU Weston composes on, and a busy
+/// shared machine stretches the compositor's cycle now and then whoever
+/// drives it: FIFO and paced runs alternate, three of each, and each side's
+/// intervals are pooled, so that a slow spell weighs on both alike.
 #[test]
 fn paced_cadence_matches_the_compositor() {
     let w = Weston::start_sized("cadence", [320, 200]);
-    let fifo = temp("cadence-fifo");
-    let paced = temp("cadence-paced");
-    let f = stats(
-        &w.run(&[
+    let laptop_str = laptop();
+    let run = |paced: bool, frames: &str, i: usize| {
+        let path = temp(&format!(
+            "cadence-{}-{i}",
+            if paced { "paced" } else { "fifo" }
+        ));
+        let mut args = vec![
             "--skip-sync-test",
             "--calibration",
-            &laptop(),
-            "--unpaced",
+            &laptop_str,
             "--pattern",
             "flat:128",
             "--gpu-load",
             "60",
             "--frames",
-            "150",
+            frames,
             "--stats",
-            fifo.to_str().unwrap(),
-        ]),
-        &fifo,
-    );
-    let p = stats(
-        &w.run(&[
-            "--skip-sync-test",
-            "--calibration",
-            &laptop(),
-            "--pattern",
-            "flat:128",
-            "--gpu-load",
-            "60",
-            "--frames",
-            "200",
-            "--stats",
-            paced.to_str().unwrap(),
-        ]),
-        &paced,
-    );
-    assert_eq!(f["feedback"], "presentation_time");
-    assert_eq!(p["feedback"], "presentation_time");
-    // The load is the one asked for only where the frame alone is under
-    // it: a machine too slow for that is named as such, not as a pacing fault.
-    for s in [&f, &p] {
+            path.to_str().unwrap(),
+        ];
+        if !paced {
+            args.push("--unpaced");
+        }
+        let s = stats(&w.run(&args), &path);
+        std::fs::remove_file(&path).ok();
+        s
+    };
+    let (mut fifo, mut paced) = (Vec::new(), Vec::new());
+    for i in 0..3 {
+        fifo.push(run(false, "100", i));
+        paced.push(run(true, "120", i));
+    }
+    let all = || fifo.iter().chain(&paced);
+    for s in all() {
+        assert_eq!(s["feedback"], "presentation_time");
+        // The load is the one asked for only where the frame alone is under
+        // it: a machine too slow for that is named as such, not as a pacing fault.
         assert!(
             s["gpu_load"]["spin_ms"].as_f64().unwrap() > 0.0,
             "the frame alone is over the 60 % load here: {}",
             s["gpu_load"]
         );
     }
-    let fifo_cadence = median(shown_intervals(&f)[10..].to_vec());
-    let cadence = median(shown_intervals(&p)[10..].to_vec());
-    let estimate = p["refresh_period_ms"].as_f64().unwrap();
-    // The compositor's period as the run measured it before its first
+    let pooled = |runs: &[serde_json::Value]| {
+        median(
+            runs.iter()
+                .flat_map(|s| shown_intervals(s)[10..].to_vec())
+                .collect(),
+        )
+    };
+    let (fifo_cadence, cadence) = (pooled(&fifo), pooled(&paced));
+    let of_runs = |runs: &[serde_json::Value], key: &str| {
+        median(runs.iter().map(|s| s[key].as_f64().unwrap()).collect())
+    };
+    let estimate = of_runs(&paced, "refresh_period_ms");
+    // The compositor's period as the runs measured it before their first
     // frame (one image shown 24 times as fast as FIFO takes it).
-    let compositor = p["measured_refresh_ms"].as_f64().unwrap();
+    let compositor = median(
+        all()
+            .map(|s| s["measured_refresh_ms"].as_f64().unwrap())
+            .collect(),
+    );
+    let missed = |runs: &[serde_json::Value]| {
+        runs.iter()
+            .map(|s| s["missed_frames"].as_u64().unwrap())
+            .collect::<Vec<_>>()
+    };
     eprintln!(
         "compositor {compositor:.3} ms, paced {cadence:.3} ms, unpaced {fifo_cadence:.3} ms, \
-         estimate {estimate:.3} ms; missed {} / {}",
-        f["missed_frames"], p["missed_frames"]
+         estimate {estimate:.3} ms; missed {:?} unpaced, {:?} paced",
+        missed(&fifo),
+        missed(&paced)
     );
     assert!(
         (cadence / compositor - 1.0).abs() < 0.02,
-        "paced median interval {cadence} ms vs the compositor's {compositor} ms"
+        "paced median interval {cadence} ms vs the compositor's {compositor} ms \
+         (unpaced {fifo_cadence} ms)"
     );
     // No slower than FIFO alone. (Not "equal": under load the unpaced run's
     // own median was 25.8 ms once against a 25.2 ms period, its GPU work
@@ -177,24 +194,26 @@ fn paced_cadence_matches_the_compositor() {
     );
     // Paced frames start later than FIFO alone would make them: the wake-up
     // is closer to the display time.
-    let latency = |s: &serde_json::Value| {
+    let latency = |runs: &[serde_json::Value]| {
         median(
-            per_frame(s, "shown_ns")
-                .iter()
-                .zip(per_frame(s, "wake_ns"))
-                .skip(10)
-                .map(|(s, w)| (s - w) / 1e6)
+            runs.iter()
+                .flat_map(|s| {
+                    per_frame(s, "shown_ns")
+                        .iter()
+                        .zip(per_frame(s, "wake_ns"))
+                        .skip(10)
+                        .map(|(s, w)| (s - w) / 1e6)
+                        .collect::<Vec<_>>()
+                })
                 .collect(),
         )
     };
     assert!(
-        latency(&p) < latency(&f),
+        latency(&paced) < latency(&fifo),
         "paced wake-to-shown {} ms, unpaced {} ms",
-        latency(&p),
-        latency(&f)
+        latency(&paced),
+        latency(&fifo)
     );
-    std::fs::remove_file(&fifo).ok();
-    std::fs::remove_file(&paced).ok();
 }
 
 /// Where the GPU takes 85 % of the refresh (`--gpu-load`; a machine whose
@@ -1578,8 +1597,8 @@ fn a_replayed_alignment_saves_what_a_hand_edit_would() {
     std::fs::write(
         &hand,
         tiny.replacen(
-            "size_px = [47, 22]\n",
-            "size_px = [47, 22]\nshift_px = [3.0, 0.0]\n",
+            "size_px = [24, 11]\n",
+            "size_px = [24, 11]\nshift_px = [3.0, 0.0]\n",
             1,
         ),
     )
@@ -1698,6 +1717,15 @@ fn scratch(name: &str) -> PathBuf {
     std::env::temp_dir().join(format!("dioptra-run-{}-{name}", std::process::id()))
 }
 
+/// The monitor pixels the windowed layout's tiles cover.
+fn tile_pixels() -> usize {
+    let cal = dioptra::calibration::Calibration::load(Path::new(&laptop())).unwrap();
+    cal.tiles
+        .iter()
+        .map(|t| (t.size[0] * t.size[1]) as usize)
+        .sum()
+}
+
 /// PNG pixels as RGB codes.
 fn png_codes(path: &Path) -> Vec<[u16; 3]> {
     let img = image::open(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
@@ -1758,8 +1786,14 @@ fn a_decomposed_folder_is_shown_as_render_wrote_it() {
     assert_eq!(shown.len(), wrote.len());
     let differing = shown.iter().zip(&wrote).filter(|(a, b)| a != b).count();
     assert_eq!(differing, 0, "{differing} of {} pixels differ", shown.len());
-    // Not vacuous: the folder's display is not black.
-    assert!(wrote.iter().filter(|p| p[0] > 0).count() > wrote.len() / 10);
+    // Not vacuous: the folder's display is not black (over a tenth of the
+    // tiles' pixels lit; the rest of the monitor is outside every tile).
+    let lit = wrote.iter().filter(|p| p[0] > 0).count();
+    assert!(
+        lit > tile_pixels() / 10,
+        "{lit} of {} tile pixels lit",
+        tile_pixels()
+    );
 
     let script = format!(
         "{{\"cmd\":\"load\",\"stimulus\":\"f\",\"scene\":\"{d}\"}}\n\
@@ -1875,8 +1909,9 @@ fn run_decomposes_each_frame_as_render_does() {
         .filter(|(a, b)| (0..3).any(|c| a[c].abs_diff(b[c]) > 2))
         .count();
     assert!(
-        changed > 100,
-        "only {changed} pixels differ from the tent's"
+        changed > tile_pixels() / 100,
+        "only {changed} of {} tile pixels differ from the tent's",
+        tile_pixels()
     );
 
     // Bad input, before any window: optimal:0 (clap's error, naming the
