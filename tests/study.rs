@@ -374,7 +374,8 @@ fn a_wave_eye_scores_as_simulate_stack_and_atf_do() {
     let g = study(&disc, &[]);
     assert_eq!(w["optics"], "wave");
     assert_eq!(w["eye"], "ideal");
-    assert_eq!(w["fit_optics"], "geometric");
+    // The ideal eye's OTF is real: the decomposition fits with it too.
+    assert_eq!(w["fit_optics"], "wave");
     assert_eq!(g["optics"], "geometric");
     assert_ne!(
         w["grid"]["eye"], g["grid"]["eye"],

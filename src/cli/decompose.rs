@@ -1,6 +1,7 @@
 //! `dioptra decompose`: the optimal decomposition of a render's layers
 //! (see `crate::decompose`).
 
+use crate::cli::eye_args::{EyeChoice, OpticsArgs};
 use crate::cli::simulate::{pupil_inputs, ReferenceArg};
 use crate::decompose::problem::{decompose_dir_to, write_dir, DecomposeError, DecomposeOptions};
 use anyhow::Result;
@@ -57,6 +58,15 @@ pub struct DecomposeArgs {
     /// its timing.json names).
     #[arg(long)]
     pub scene: Option<String>,
+    /// The eye the fit models, in its transfer functions and its targets:
+    /// `geometric` (the blur disc; the default) or `ideal` (wave optics
+    /// without aberrations, as `--optics wave`; any light, `--polychromatic`
+    /// included). An aberrated eye (`typical`, an eye file with aberrations)
+    /// is refused in one line: its OTF is complex, the solvers' is real.
+    #[arg(long)]
+    pub eye_model: Option<String>,
+    #[command(flatten)]
+    pub light: OpticsArgs,
 }
 
 /// "D0:D1" as diopters.
@@ -82,15 +92,34 @@ pub fn run(a: &DecomposeArgs) -> Result<()> {
         margin_d: a.margin_d,
         max_slices: a.slices,
         depth_range_d: None,
+        eye: None,
     };
     // Option errors first, before the calibration or any file is read.
     crate::decompose::problem::check_options(&o)?;
+    let choice = EyeChoice::resolve(&a.light, a.eye_model.as_deref(), "--eye-model", false)?;
+    if choice.is_wave() && a.reference == ReferenceArg::Pupil {
+        anyhow::bail!(
+            "--reference pupil: the pupil-sampled reference is geometric optics; not with a wave eye"
+        );
+    }
     crate::render::output::check_writable(&a.out)?;
     let pupil_scene = pupil_inputs(a.reference, a.pupil_samples, &a.scene, &a.from)?;
     let cal = match &a.calibration {
         Some(p) => crate::calibration::Calibration::load(p)?,
         None => crate::sim::eye_stack::render_calibration(&a.from)?,
     };
+    // The eye, once the display's primaries are known; refused before any work.
+    let o = DecomposeOptions {
+        eye: choice
+            .with_display(Some(&cal))?
+            .wave_eye(a.pupil_mm)?
+            .map(std::sync::Arc::new),
+        ..o
+    };
+    crate::decompose::problem::check_options(&o)?;
+    if let Some(w) = &o.eye {
+        println!("fit eye: {} ({})", w.model.name, w.effects.join(", "));
+    }
     let progress = |eye: usize, r: &crate::decompose::Iteration| {
         log::info!(
             "{} eye: iteration {:3}: retinal MSE {:.3e} ({:.2} dB){} {:.0} ms",

@@ -2,9 +2,9 @@
 //! state s, the retinal image of layer images L_i (each in its own raster)
 //! is A_s L = Σ_i K_si R_i L_i, R_i the bilinear map onto the eye's grid
 //! ([`super::resampler`]) and K_si the disc blur of plane i at state s,
-//! applied per frequency by [`crate::sim::frequency`]. The disc's OTF is
-//! real and even, so K_si is its own transpose and
-//! A_s^T r = (R_i^T K_si r)_i.
+//! applied per frequency by [`crate::sim::frequency`] (or, for a wave eye,
+//! the eye's OTF: [`wave_transfers`]). Either OTF is real and even, so K_si
+//! is its own transpose and A_s^T r = (R_i^T K_si r)_i.
 //!
 //! The per-frequency step (multiply-accumulate of spectra by tabulated OTFs)
 //! and the per-pixel steps (resampling, clamping in [`super`]) are separate
@@ -12,8 +12,10 @@
 
 use crate::sim::eye_stack::AngularGrid;
 use crate::sim::frequency::{Plan, Spectrum, Transfer};
+use crate::sim::otf::SimError;
 use crate::sim::resampler::Resampler;
 use crate::sim::spectral::blur_px;
+use crate::sim::wave_grid::{OtfTables, WaveEye};
 use std::sync::Arc;
 
 /// Images per plane (or state), per channel, per pixel.
@@ -50,6 +52,40 @@ pub fn transfers(
                 .collect()
         })
         .collect()
+}
+
+/// [`transfers`] through a wave eye: its OTF tables (`crate::sim::wave_grid`,
+/// as `simulate stack --optics wave` blurs with them) as per-bin tables. They
+/// are real and even for an eye without aberrations (sums of the defocused
+/// circular pupil's radial OTF, in any light), so K stays its own transpose;
+/// an aberrated eye is refused (its OTF is complex).
+pub fn wave_transfers(
+    plan: &Plan,
+    grid: &AngularGrid,
+    eye: &WaveEye,
+    planes_d: &[f64],
+    states_d: &[f64],
+) -> Result<Vec<Vec<Transfer>>, SimError> {
+    if eye.model.has_aberrations() {
+        return Err(SimError::Invalid(format!(
+            "{}: an aberrated eye's OTF is complex; the decomposition fits real ones",
+            eye.model.name
+        )));
+    }
+    let pairs: Vec<(f64, f64)> = states_d
+        .iter()
+        .flat_map(|&a| planes_d.iter().map(move |&d| (d, a)))
+        .collect();
+    let tables = OtfTables::build(plan, grid, eye, &pairs)?;
+    Ok(states_d
+        .iter()
+        .map(|&a| {
+            planes_d
+                .iter()
+                .map(|&d| Transfer::Exact(tables.table(d, a).iter().map(|h| h.re).collect()))
+                .collect()
+        })
+        .collect())
 }
 
 impl Operator {

@@ -14,6 +14,7 @@ use crate::sim::frequency::Padding;
 use crate::sim::resampler::Resampler;
 use crate::sim::spectral::{max_blur_px, plan_padded, Channels};
 use crate::sim::stack::{accommodation_states, load_reference, slices};
+use crate::sim::wave_grid::{OtfTables, WaveEye};
 use anyhow::{Context, Result};
 use std::path::{Path, PathBuf};
 use std::time::Instant;
@@ -76,7 +77,7 @@ impl Processor {
     }
 }
 
-#[derive(Clone, Copy, Debug)]
+#[derive(Clone, Debug)]
 pub struct DecomposeOptions {
     pub method: Method,
     pub on: Processor,
@@ -94,6 +95,10 @@ pub struct DecomposeOptions {
     /// depth (`crate::render::optimal_stage`), so that the CPU and the
     /// frame solve one problem.
     pub depth_range_d: Option<(f64, f64)>,
+    /// The eye the fit models (its transfer functions and the targets'):
+    /// None for the geometric disc; a wave eye without aberrations, whose
+    /// OTF is real ([`super::operator::wave_transfers`]).
+    pub eye: Option<std::sync::Arc<WaveEye>>,
 }
 
 impl Default for DecomposeOptions {
@@ -108,6 +113,32 @@ impl Default for DecomposeOptions {
             margin_d: 0.3,
             max_slices: 12,
             depth_range_d: None,
+            eye: None,
+        }
+    }
+}
+
+impl DecomposeOptions {
+    /// `wave` for a fit through a wave eye, else `geometric`.
+    pub fn fit_optics(&self) -> &'static str {
+        match self.eye {
+            Some(_) => "wave",
+            None => "geometric",
+        }
+    }
+
+    /// The fit's eye as reports name it (`geometric`, `ideal`, ...).
+    pub fn eye_name(&self) -> String {
+        self.eye
+            .as_ref()
+            .map_or("geometric".into(), |w| w.model.name.clone())
+    }
+
+    /// What the fit's optics include, as the simulator's runs say it.
+    pub fn effects(&self) -> Vec<String> {
+        match &self.eye {
+            Some(w) => w.effects.clone(),
+            None => crate::sim::otf::geometric_effects(false, 555.0),
         }
     }
 }
@@ -154,6 +185,29 @@ pub fn check_options(o: &DecomposeOptions) -> Result<()> {
             "--margin-d",
             format!("must be finite and >= 0, got {}", o.margin_d),
         ));
+    }
+    if let Some(w) = &o.eye {
+        // The solvers take K real and even (its own transpose, a real
+        // per-bin normal matrix): an aberrated eye's OTF is complex.
+        if w.model.has_aberrations() {
+            return Err(bad(
+                "--eye-model",
+                format!(
+                    "{}: the decomposition fits real transfer functions, and an eye with \
+                     aberrations or apodisation has a complex OTF (the ideal eye, in any light, fits)",
+                    w.model.name
+                ),
+            ));
+        }
+        if (w.pupil_mm - o.pupil_mm).abs() > 1e-12 {
+            return Err(bad(
+                "--pupil-mm",
+                format!(
+                    "the fit's eye is for a {} mm pupil, the fit for {} mm",
+                    w.pupil_mm, o.pupil_mm
+                ),
+            ));
+        }
     }
     Ok(())
 }
@@ -309,7 +363,7 @@ fn operator(
     plan: std::sync::Arc<crate::sim::frequency::Plan>,
     o: &DecomposeOptions,
     layer_sizes: &[[usize; 2]],
-) -> Operator {
+) -> Result<Operator> {
     let pupil_m = o.pupil_mm * 1e-3;
     let planes_d: Vec<f64> = cal.planes.iter().map(|p| p.diopters()).collect();
     let states_d = fit_states(cal, o);
@@ -319,8 +373,11 @@ fn operator(
         .enumerate()
         .map(|(pi, &[w, h])| Resampler::new(cal, eye, pi, &g, w, h))
         .collect();
-    let transfers = super::operator::transfers(&plan, &g, pupil_m, &planes_d, &states_d);
-    Operator {
+    let transfers = match &o.eye {
+        None => super::operator::transfers(&plan, &g, pupil_m, &planes_d, &states_d),
+        Some(w) => super::operator::wave_transfers(&plan, &g, w, &planes_d, &states_d)?,
+    };
+    Ok(Operator {
         transfers,
         plan,
         grid: g,
@@ -330,7 +387,7 @@ fn operator(
         weights: vec![1.0 / n as f64; n],
         resamplers,
         channels: 3,
-    }
+    })
 }
 
 /// The problem a frame solves for `eye` (`crate::render::optimal_stage`):
@@ -356,7 +413,7 @@ pub fn frame_operator(cal: &Calibration, eye: usize, o: &DecomposeOptions) -> Re
             [w as usize, h as usize]
         })
         .collect();
-    Ok(operator(cal, eye, g, plan, o, &sizes))
+    operator(cal, eye, g, plan, o, &sizes)
 }
 
 /// One eye's problem: the model, the targets, the start (the render's own
@@ -447,7 +504,22 @@ pub fn eye_problem_with(
                 None => sl.plan_with(&g, pupil_m, &planes_d, &states_d, o.on.padding()),
             };
             let sref = reference.spectral(&sl, &g, plan.clone(), Channels::Rgb);
-            let t = states_d.iter().map(|&a| sref.retinal(pupil_m, a)).collect();
+            // The targets through the fit's eye: each slice's wave OTF.
+            let tables = match &o.eye {
+                None => None,
+                Some(w) => {
+                    let pairs: Vec<(f64, f64)> = sl
+                        .diopters
+                        .iter()
+                        .flat_map(|&d| states_d.iter().map(move |&a| (d, a)))
+                        .collect();
+                    Some(OtfTables::build(&plan, &g, w, &pairs)?)
+                }
+            };
+            let t = states_d
+                .iter()
+                .map(|&a| sref.retinal_with(pupil_m, a, tables.as_ref()))
+                .collect();
             (t, plan)
         }
     };
@@ -458,7 +530,7 @@ pub fn eye_problem_with(
         start.push(Channels::Rgb.split(&img.px));
         layer_sizes.push([img.width, img.height]);
     }
-    let op = operator(cal, eye, g, plan, o, &layer_sizes);
+    let op = operator(cal, eye, g, plan, o, &layer_sizes)?;
     let bounds = bounds(cal);
     let setup_ms = t0.elapsed().as_secs_f64() * 1e3;
     let t1 = Instant::now();
@@ -518,6 +590,12 @@ pub struct DecomposeReport {
     pub pupil_mm: f64,
     pub bounds: Vec<f32>,
     pub method: &'static str,
+    /// The optics of the fit's transfer functions and targets: `geometric`
+    /// (the disc) or `wave`.
+    pub fit_optics: &'static str,
+    /// The fit's eye (`geometric`, `ideal`) and what its optics include.
+    pub eye: String,
+    pub effects: Vec<String>,
     pub on: Processor,
     pub eyes: Vec<EyeReport>,
     pub total_ms: f64,
@@ -651,6 +729,9 @@ pub fn decompose_dir_to(
                 (Method::ClosedForm, true) => "the per-frequency closed form (or the render's layers, whichever fits better: start_from), then monotone FISTA, step 1/L; targets: the given retinal images (the pupil-sampled reference)",
                 (Method::ClosedForm, false) => "the per-frequency closed form (or the render's layers, whichever fits better: start_from), then monotone FISTA, step 1/L; targets: the depth-aware reference (frequency engine, RGB)",
             },
+            fit_optics: o.fit_optics(),
+            eye: o.eye_name(),
+            effects: o.effects(),
             on: o.on,
             eyes,
             total_ms,

@@ -9,10 +9,11 @@
 //!   (`crate::sim::otf::ModelEye`, as `simulate atf --optics wave` computes
 //!   it).
 //!
-//! The decomposition's fit keeps geometric optics whatever the scoring eye
-//! (its transfer functions are the disc's, `crate::decompose::operator`):
-//! an optimal row scored by a wave eye is the geometric fit seen by that eye,
-//! and the report says so ([`EyeOptics::fit_optics`]).
+//! The decomposition fits with the scoring eye where its solvers can: the
+//! disc, and a wave eye without aberrations (real OTFs,
+//! `crate::decompose::operator::wave_transfers`). An aberrated eye's OTF is
+//! complex, so its optimal rows are the geometric fit seen by that eye, and
+//! the report says so ([`EyeOptics::fit_optics`]).
 
 use super::otf::{apparent_focus_in, max_plane_defocus, Eye, ModelEye, WeightedPlanes};
 use super::wave_grid::WaveEye;
@@ -59,10 +60,20 @@ impl EyeOptics {
         }
     }
 
-    /// The optics the decomposition fits with (always the disc's; see the
-    /// module documentation).
+    /// The wave eye the decomposition fits with: this one where it has no
+    /// aberrations; None for the disc, or where the fit falls back on it
+    /// (see the module documentation).
+    pub fn fit_eye(&self) -> Option<&WaveEye> {
+        self.wave().filter(|w| !w.model.has_aberrations())
+    }
+
+    /// The optics the decomposition fits with: `wave` for [`EyeOptics::fit_eye`],
+    /// else `geometric`.
     pub fn fit_optics(&self) -> &'static str {
-        "geometric"
+        match self.fit_eye() {
+            Some(_) => "wave",
+            None => "geometric",
+        }
     }
 
     /// Whether |OTF| is even in defocus, so that a real object is seen

@@ -205,7 +205,8 @@ pub struct StudyReport {
     pub scenes: Vec<String>,
     pub total_s: f64,
     /// The scoring eye's optics (`geometric`, `wave`: `crate::sim::eye_optics`), its name and
-    /// what it includes; the decomposition's fit is `fit_optics` whatever it is.
+    /// what it includes; the decomposition fits with `fit_optics` (the
+    /// scoring eye's, but for an aberrated eye: `EyeOptics::fit_optics`).
     #[serde(default)]
     pub optics: String,
     #[serde(default)]
@@ -453,6 +454,7 @@ fn optimal_rows(
     let d = DecomposeOptions {
         iterations: max,
         pupil_mm: o.pupil_mm,
+        eye: o.eye.fit_eye().map(|w| std::sync::Arc::new(w.clone())),
         ..DecomposeOptions::default()
     };
     // Per eye: (setup ms, layer sizes, [(iterations, layers, history)]).
@@ -566,6 +568,9 @@ fn optimal_rows(
             pupil_mm: o.pupil_mm,
             bounds: crate::decompose::problem::bounds(cal),
             method: "the closed form or the render's layers (start_from), then monotone FISTA: the iterate after the given count of one run",
+            fit_optics: d.fit_optics(),
+            eye: d.eye_name(),
+            effects: d.effects(),
             on: d.on,
             eyes: reports,
             total_ms: cpu_ms,

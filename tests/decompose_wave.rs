@@ -1,0 +1,272 @@
+//! The decomposition fitted through a wave eye (`decompose --eye-model
+//! ideal`, issue 26 item 6): its transfer functions are the defocused
+//! pupil's OTF, computed here independently (`optics::wave::defocus_otf`
+//! at each bin's frequency); each fit is the better one under the eye it
+//! was fitted for, scored by `simulate stack`; an eye the solvers cannot
+//! take is refused in one line. The GPU's passes solve the same problem.
+
+#[path = "common/mod.rs"]
+mod common;
+
+use dioptra::calibration::Calibration;
+use dioptra::decompose::problem::{eye_problem, DecomposeOptions, Processor};
+use dioptra::decompose::{gpu, solve};
+use dioptra::optics::wave::defocus_otf;
+use dioptra::sim::wave_grid::WaveEye;
+use serde_json::Value;
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::Arc;
+
+fn tiny() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("tests/data/tiny.toml")
+}
+
+fn temp(name: &str) -> PathBuf {
+    let d = std::env::temp_dir().join(format!(
+        "dioptra-decompose-wave-{}-{name}",
+        std::process::id()
+    ));
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn dioptra(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_dioptra"))
+        .args(args)
+        .env("DIOPTRA_VALIDATION", "1")
+        .output()
+        .unwrap()
+}
+
+fn ok(o: &Output) {
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+}
+
+/// A tent render of the occlusion scene through the tiny calibration.
+fn render(name: &str) -> PathBuf {
+    let dir = temp(name);
+    ok(&dioptra(&[
+        "render",
+        "--calibration",
+        tiny().to_str().unwrap(),
+        "--scene",
+        "builtin:occlusion",
+        "--filter",
+        "tent",
+        "--out",
+        dir.to_str().unwrap(),
+    ]));
+    dir
+}
+
+fn decompose(from: &Path, out: &Path, eye: &[&str]) {
+    let mut args = vec![
+        "decompose",
+        "--from",
+        from.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--iterations",
+        "200",
+        "--quiet",
+    ];
+    args.extend(eye);
+    ok(&dioptra(&args));
+}
+
+/// The luminance MSE over `simulate stack`'s 5 states (the fit's own:
+/// the same range and count) of `dir`, against its reference, through
+/// `optics`.
+fn stack_mse(dir: &Path, optics: &str) -> f64 {
+    let o = dioptra(&[
+        "simulate",
+        "stack",
+        "--from",
+        dir.to_str().unwrap(),
+        "--optics",
+        optics,
+        "--states",
+        "5",
+        "--json",
+    ]);
+    ok(&o);
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    v["runs"][0]["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| 10f64.powf(-s["psnr_db"].as_f64().unwrap() / 10.0))
+        .sum::<f64>()
+        / 5.0
+}
+
+/// Each plane's transfer function at each fit state is the ideal eye's OTF
+/// at the bin's radial frequency (the sheared-pupil quadrature, not the
+/// tables' interpolation), within 2e-5 (the tables' bound is 1e-5, plus
+/// f32), in monochromatic light.
+#[test]
+fn the_fit_blurs_with_the_defocused_pupils_otf() {
+    let dir = render("otf");
+    let cal = Calibration::load(&tiny()).unwrap();
+    let eye = WaveEye::ideal(4.0, 555.0).unwrap();
+    let o = DecomposeOptions {
+        iterations: 1,
+        eye: Some(Arc::new(eye)),
+        ..DecomposeOptions::default()
+    };
+    let p = eye_problem(&dir, &cal, 0, &o).unwrap();
+    let op = &p.op;
+    let h = op.otf_values();
+    let (pw, ph) = (op.plan.pw, op.plan.ph);
+    let rad_per_px = op.grid.rad_per_px();
+    let mut checked = 0;
+    let mut worst = 0.0f64;
+    for (s, &a) in op.states_d.iter().enumerate() {
+        for (i, &d) in op.planes_d.iter().enumerate() {
+            // Bins in the plan's order: column x of the half spectrum, row y.
+            for (b, &v) in h[s][i].iter().enumerate().step_by(97) {
+                let (x, y) = (b / ph, b % ph);
+                let fy = if 2 * y <= ph {
+                    y as f64
+                } else {
+                    y as f64 - ph as f64
+                } / ph as f64;
+                let f = (x as f64 / pw as f64).hypot(fy);
+                let want = defocus_otf(4e-3, 555e-9, d - a, f / rad_per_px);
+                worst = worst.max((v as f64 - want).abs());
+                checked += 1;
+            }
+        }
+    }
+    println!("{checked} bins, worst |H - OTF| {worst:.2e}");
+    assert!(checked > 100, "{checked}");
+    assert!(worst < 2e-5, "worst {worst}");
+    // Not the disc's: the geometric fit's transfers differ by far more.
+    let g = eye_problem(
+        &dir,
+        &cal,
+        0,
+        &DecomposeOptions {
+            iterations: 1,
+            ..Default::default()
+        },
+    )
+    .unwrap()
+    .op
+    .otf_values();
+    let apart = h
+        .iter()
+        .flatten()
+        .flatten()
+        .zip(g.iter().flatten().flatten())
+        .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+    assert!(apart > 0.05, "wave and disc transfers within {apart}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `decompose --optics wave` and the default (the disc) on one render, each
+/// scored by `simulate stack` through both optics at the fit's 5 states:
+/// each fit has the lower error under the eye it was fitted for. A fit
+/// whose transfers or targets were not the wave eye's would not win under
+/// it. Both run 200 iterations, near their optimum: at 20 neither is, and
+/// the disc's fit then scored 41.9 dB under the wave eye where the wave
+/// fit had reached 41.7 (its closed-form start is the poorer one there).
+/// The wave fit's `decompose.json` names its eye.
+#[test]
+fn each_fit_is_best_under_its_own_eye() {
+    let dir = render("fits");
+    let (wave, disc) = (temp("fit-wave"), temp("fit-disc"));
+    decompose(&dir, &wave, &["--optics", "wave"]);
+    decompose(&dir, &disc, &[]);
+    let report: Value =
+        serde_json::from_slice(&std::fs::read(wave.join("decompose.json")).unwrap()).unwrap();
+    assert_eq!(report["fit_optics"], "wave", "{report}");
+    assert_eq!(report["eye"], "ideal", "{report}");
+    let report: Value =
+        serde_json::from_slice(&std::fs::read(disc.join("decompose.json")).unwrap()).unwrap();
+    assert_eq!(report["fit_optics"], "geometric", "{report}");
+    let (ww, wd) = (stack_mse(&wave, "wave"), stack_mse(&disc, "wave"));
+    let (dw, dd) = (stack_mse(&wave, "geometric"), stack_mse(&disc, "geometric"));
+    println!("under the wave eye: wave fit {ww:.3e}, disc fit {wd:.3e}");
+    println!("under the disc: wave fit {dw:.3e}, disc fit {dd:.3e}");
+    assert!(
+        ww < wd,
+        "under the wave eye the wave fit {ww} >= the disc fit {wd}"
+    );
+    assert!(
+        dd < dw,
+        "under the disc the disc fit {dd} >= the wave fit {dw}"
+    );
+    for d in [&dir, &wave, &disc] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// An eye the solvers cannot take, or a wave eye with the geometric
+/// pupil-sampled reference: one line naming the option, a non-zero exit,
+/// nothing written, before any work.
+#[test]
+fn eyes_the_fit_cannot_take_are_refused_in_one_line() {
+    let dir = render("bad");
+    let out = temp("bad-out");
+    let (d, o) = (dir.to_str().unwrap(), out.to_str().unwrap());
+    for (extra, key) in [
+        (vec!["--eye-model", "typical"], "--eye-model: "),
+        (
+            vec!["--optics", "wave", "--reference", "pupil"],
+            "--reference pupil: ",
+        ),
+        (vec!["--polychromatic", "white"], "--polychromatic: "),
+        (
+            vec!["--pupil-mm", "7", "--eye-model", "typical"],
+            "builtin:typical: pupil_mm",
+        ),
+    ] {
+        let mut args = vec!["decompose", "--from", d, "--out", o];
+        args.extend(&extra);
+        let r = dioptra(&args);
+        let err = String::from_utf8_lossy(&r.stderr);
+        assert!(!r.status.success(), "{extra:?}");
+        assert_eq!(err.trim_end().lines().count(), 1, "{extra:?}: {err}");
+        let line = err.trim_end().strip_prefix("error: ").unwrap_or(&err);
+        assert!(line.starts_with(key), "{extra:?}: {line}");
+        assert!(!out.exists(), "{extra:?} wrote {o}");
+    }
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `--on gpu` with the wave eye: the GPU passes take the operator's tables
+/// as they take the disc's, so after the closed form and 6 iterations the
+/// layers are the CPU's within 1e-3 of full scale (issue 25's tolerance), on
+/// one padding (powers of two), with validation on.
+#[test]
+fn the_gpu_fits_through_the_same_eye() {
+    let (counter, device) = common::setup(true).unwrap();
+    let dir = render("gpu");
+    let cal = Calibration::load(&tiny()).unwrap();
+    let o = DecomposeOptions {
+        on: Processor::Gpu,
+        eye: Some(Arc::new(WaveEye::ideal(4.0, 555.0).unwrap())),
+        ..DecomposeOptions::default()
+    };
+    let p = eye_problem(&dir, &cal, 0, &o).unwrap();
+    let g = gpu::solve(&device, &p.op, &p.targets, &p.start, &p.bounds, true, 6).unwrap();
+    // The CPU from the GPU's own start (the closed form, where it chose it).
+    assert!(g.history.length > 0.0, "the closed form was not taken");
+    let cf = dioptra::decompose::closed_form::closed_form(&p.op, &p.targets, &p.start, &p.bounds);
+    let mut start = cf;
+    dioptra::decompose::clamp(&mut start, &p.bounds);
+    let (x, _) = solve(&p.op, &p.targets, start, &p.bounds, 6, |_, _| {});
+    let worst = g
+        .layers
+        .iter()
+        .flatten()
+        .flatten()
+        .zip(x.iter().flatten().flatten())
+        .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+    println!("GPU - CPU after 6 iterations: max {worst:.2e}");
+    assert!(worst <= 1e-3, "max difference {worst:.2e}");
+    common::assert_no_validation_errors(&counter);
+    let _ = std::fs::remove_dir_all(&dir);
+}
