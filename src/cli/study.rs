@@ -116,7 +116,8 @@ pub struct StudyArgs {
     /// aberrations), `typical` (Thibos et al. 2002's mean eye, up to 6 mm)
     /// or an eye file (`.toml`). Wave optics scores the focal
     /// stacks with the eye's OTF and finds the apparent focus with it; the
-    /// decomposition still fits with the disc (the report says so).
+    /// decomposition fits with it too where its OTF is real (the ideal eye),
+    /// with the disc for an aberrated eye (the report says which).
     #[arg(long)]
     pub eye_model: Option<String>,
     #[command(flatten)]
