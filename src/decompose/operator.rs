@@ -66,7 +66,7 @@ pub fn wave_transfers(
     planes_d: &[f64],
     states_d: &[f64],
 ) -> Result<Vec<Vec<Transfer>>, SimError> {
-    if eye.model.has_aberrations() {
+    if !eye.real_otf() {
         return Err(SimError::Invalid(format!(
             "{}: an aberrated eye's OTF is complex; the decomposition fits real ones",
             eye.model.name

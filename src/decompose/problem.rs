@@ -189,7 +189,7 @@ pub fn check_options(o: &DecomposeOptions) -> Result<()> {
     if let Some(w) = &o.eye {
         // The solvers take K real and even (its own transpose, a real
         // per-bin normal matrix): an aberrated eye's OTF is complex.
-        if w.model.has_aberrations() {
+        if !w.real_otf() {
             return Err(bad(
                 "--eye-model",
                 format!(

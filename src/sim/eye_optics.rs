@@ -64,7 +64,7 @@ impl EyeOptics {
     /// aberrations; None for the disc, or where the fit falls back on it
     /// (see the module documentation).
     pub fn fit_eye(&self) -> Option<&WaveEye> {
-        self.wave().filter(|w| !w.model.has_aberrations())
+        self.wave().filter(|w| w.real_otf())
     }
 
     /// The optics the decomposition fits with: `wave` for [`EyeOptics::fit_eye`],

@@ -101,6 +101,14 @@ impl WaveEye {
         })
     }
 
+    /// Whether the eye's OTF is real (and even): no aberrations and no
+    /// apodisation, so a centred circular pupil's, in any light (the
+    /// tables are then the radial sums of `ideal_tables`). What the
+    /// decomposition's real solvers need (`crate::decompose::operator`).
+    pub fn real_otf(&self) -> bool {
+        !self.model.has_aberrations()
+    }
+
     /// The ideal eye at one wavelength.
     pub fn ideal(pupil_mm: f64, wavelength_nm: f64) -> Result<Self, SimError> {
         let light =
@@ -155,10 +163,10 @@ impl OtfTables {
             }
         }
         let defocus: Vec<f64> = unique.iter().map(|&(d, a)| d - a).collect();
-        let values = if eye.model.has_aberrations() {
-            aberrated_tables(plan, grid, eye, &defocus)?
-        } else {
+        let values = if eye.real_otf() {
             ideal_tables(plan, grid, eye, &defocus)
+        } else {
+            aberrated_tables(plan, grid, eye, &defocus)?
         };
         let tables = unique
             .iter()
