@@ -1112,11 +1112,13 @@ fn twenty_trials_under_weston() {
 
 /// `show N` is N refreshes from the one that first showed the stimulus:
 /// the first onset held a refresh past its deadline (`--inject-stall
-/// onset:1:1p`) is shown late, and its offset moves with it, so the display
-/// counts 10 refreshes between onset and offset where the offset landed on
-/// its target refresh (more only if it came late, which its event says;
-/// never 9, what keeping the offset's planned refresh gave). The second show, not held, is on for 10
-/// too when both its edges are on time. At a set GPU load of 70 %.
+/// onset:1:1p`) is shown late, and its offset moves with it: the offset is
+/// the first frame planned for the onset's refresh + 10 or later (by the
+/// onset log), so the display counts 10 refreshes between onset and offset
+/// where the offset was planned for that refresh and landed on it (more
+/// only if it came late, which its event says, or rendering could not make
+/// that refresh; never 9, what keeping the offset's planned refresh gave).
+/// The second show, not held, likewise. At a set GPU load of 70 %.
 #[test]
 fn a_late_onset_keeps_its_refreshes() {
     let w = Weston::start_sized("late-onset", [320, 200]);
@@ -1137,6 +1139,7 @@ fn a_late_onset_keeps_its_refreshes() {
     // machine too busy to repaint on time), a frame held past its deadline
     // can still make its refresh: that run is not a test of the offset's
     // move, so it runs again, three times at most.
+    let log = scratch("late-onset-onsets.csv");
     let mut tries = 0;
     let (on, off) = loop {
         tries += 1;
@@ -1150,6 +1153,8 @@ fn a_late_onset_keeps_its_refreshes() {
                 "70",
                 "--inject-stall",
                 "onset:1:1p",
+                "--onsets",
+                log.to_str().unwrap(),
             ],
             script,
         );
@@ -1167,14 +1172,48 @@ fn a_late_onset_keeps_its_refreshes() {
         }
         eprintln!("the held onset made its refresh; again");
     };
+    let text = std::fs::read_to_string(&log).unwrap();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
     for (a, b) in on.iter().zip(&off) {
         let shown = refresh(b, "refreshes");
         assert_eq!(shown, refresh(b, "refresh") - refresh(a, "refresh"));
         assert!(shown >= 10, "shortened: {a} {b}");
-        if b["refresh"] == b["target_refresh"] {
+        // The offset is the first frame planned for the refresh the onset
+        // moved it to or later, by the run's onset log (each frame's
+        // planned refresh): every frame between planned earlier.
+        let moved_to = refresh(a, "refresh") + 10;
+        let (first, last) = (refresh(a, "frame"), refresh(b, "frame"));
+        let planned = |f: u64| -> u64 {
+            let row = rows
+                .iter()
+                .find(|r| r[0].parse::<u64>().unwrap() == f)
+                .unwrap_or_else(|| panic!("frame {f} not in the onset log"));
+            row[2].parse().unwrap()
+        };
+        for f in first..last {
+            assert!(
+                planned(f) < moved_to,
+                "frame {f} shows the stimulus at or after refresh {moved_to}: {a} {b}"
+            );
+        }
+        assert!(
+            planned(last) >= moved_to,
+            "the offset planned before refresh {moved_to}: {a} {b}"
+        );
+        // Exactly 10 where the offset's frame was planned for that refresh
+        // and shown there. (Planned later, because rendering was behind and
+        // could not make it, it is the pacer's planned skip: on a slow
+        // machine the held onset's frame missed 2 refreshes and the offset
+        // was planned for 43 where the onset at 32 moved it to 42.)
+        if b["refresh"] == b["target_refresh"] && planned(last) == moved_to {
             assert_eq!(shown, 10, "{a} {b}");
         }
     }
+    std::fs::remove_file(&log).ok();
 }
 
 /// The Python client and the example experiment (a two-interval depth
