@@ -222,8 +222,12 @@ fn paced_cadence_matches_the_compositor() {
 /// it misses no more than an unpaced run of the same frames, but for chance
 /// (three standard deviations of the difference of two Poisson counts; the
 /// benchmark, tools/bench-pacing, measures the rest over 1000 frames). The first 20 frames learn
-/// the compositor's deadline and are left out of both counts. A pair whose
-/// GPU shares differ by 10 % of the period or more is run again.
+/// the compositor's deadline and are left out of both counts. Paced and
+/// unpaced runs alternate, three of each, and each side's counts are
+/// pooled: on a shared machine the miss rate drifts from run to run (0 to
+/// 35 of 280 in one loop here), which a single pair reads as the pacer's.
+/// Where the pooled GPU shares differ by 10 % of the period or more, the
+/// whole set is run again, once.
 #[test]
 fn paced_keeps_what_fifo_keeps_at_85_percent_load() {
     let w = Weston::start_sized("load", [320, 200]);
@@ -237,7 +241,7 @@ fn paced_keeps_what_fifo_keeps_at_85_percent_load() {
             "--gpu-load",
             "85",
             "--frames",
-            "300",
+            "150",
             "--stats",
             path.to_str().unwrap(),
         ];
@@ -246,19 +250,36 @@ fn paced_keeps_what_fifo_keeps_at_85_percent_load() {
         std::fs::remove_file(&path).ok();
         s
     };
-    let missed = |s: &serde_json::Value| per_frame(s, "missed")[20..].iter().sum::<f64>();
-    let share = |s: &serde_json::Value| {
-        median(per_frame(s, "gpu_ms")[20..].to_vec()) / s["refresh_period_ms"].as_f64().unwrap()
+    let missed = |runs: &[serde_json::Value]| {
+        runs.iter()
+            .map(|s| per_frame(s, "missed")[20..].iter().sum::<f64>())
+            .sum::<f64>()
     };
-    // The two runs compare only at the same load: where the machine slowed
-    // during one (a frame alone over the share, which the busy pass cannot
-    // take back), the pair is run again, up to three times.
+    let share = |runs: &[serde_json::Value]| {
+        median(
+            runs.iter()
+                .flat_map(|s| {
+                    let period = s["refresh_period_ms"].as_f64().unwrap();
+                    per_frame(s, "gpu_ms")[20..]
+                        .iter()
+                        .map(|g| g / period)
+                        .collect::<Vec<_>>()
+                })
+                .collect(),
+        )
+    };
+    // The two sides compare only at the same load: where the machine slowed
+    // during one side's runs (a frame alone over the share, which the busy
+    // pass cannot take back), the set is run again, once.
     let mut tries = 0;
     let (paced, fifo) = loop {
         tries += 1;
-        let paced = run(&[], "load-paced");
-        let fifo = run(&["--unpaced"], "load-fifo");
-        if (share(&paced) - share(&fifo)).abs() < 0.1 || tries == 3 {
+        let (mut paced, mut fifo) = (Vec::new(), Vec::new());
+        for i in 0..3 {
+            paced.push(run(&[], &format!("load-paced-{i}")));
+            fifo.push(run(&["--unpaced"], &format!("load-fifo-{i}")));
+        }
+        if (share(&paced) - share(&fifo)).abs() < 0.1 || tries == 2 {
             break (paced, fifo);
         }
         eprintln!(
@@ -268,7 +289,7 @@ fn paced_keeps_what_fifo_keeps_at_85_percent_load() {
         );
     };
     eprintln!(
-        "GPU share {:.2} paced, {:.2} unpaced; missed {} paced, {} unpaced (of 280)",
+        "GPU share {:.2} paced, {:.2} unpaced; missed {} paced, {} unpaced (of 390 each)",
         share(&paced),
         share(&fifo),
         missed(&paced),
