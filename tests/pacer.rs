@@ -488,3 +488,81 @@ fn under_gpu_load_frames_in_flight_miss_no_more_than_one_at_a_time() {
         }
     }
 }
+
+/// Against `SimCompositor`, frames whose render time is `base` of the period
+/// plus up to `spread` more (uniform, by a hash of the index), paced or not:
+/// the records after the first 150.
+fn run_jittered(base: f64, spread: f64, paced: bool) -> Vec<dioptra::display::stats::FrameRecord> {
+    let clock = SimClock(Cell::new(0));
+    let stalls = (0..1200u64)
+        .map(|i| {
+            let h = i.wrapping_mul(0x9E37_79B9_7F4A_7C15) >> 11;
+            let u = h as f64 / (1u64 << 53) as f64;
+            (i, (u * spread * PERIOD as f64) as u64)
+        })
+        .collect();
+    let mut c = SimCompositor {
+        clock: &clock,
+        phase: 2_000_000,
+        period: PERIOD,
+        deadline: PERIOD * 2 / 5,
+        render_ns: (base * PERIOD as f64) as u64,
+        stalls,
+        queued: Vec::new(),
+        reported: 0,
+    };
+    let mut p = Pacer::new(PacerConfig::measured(PERIOD));
+    let mut lp = dioptra::display::driver::FrameLoop::default();
+    lp.unpaced = !paced;
+    let mut records = Vec::new();
+    while records.len() < 1150 {
+        records.extend(lp.step(&mut p, &clock, &mut c, None).unwrap());
+    }
+    records.split_off(150)
+}
+
+/// No paced frame reaches the screen before the refresh it was planned
+/// for: what a frame shows (a trial's stimulus, an animation's moment) is
+/// decided for that refresh, so one shown a refresh early shortens a
+/// stimulus, and no miss count would say so. Render times of 0.6 to 1.3
+/// periods: a frame planned for the refresh after the next (it cannot make
+/// the next even in a quick time) that renders quicker still is held (the
+/// simulated compositor's vblanks are its own, phase + k periods, not the
+/// pacer's prediction). Without the hold 12 to 68 frames of 1000 were shown
+/// early here. Holding costs no more misses than FIFO alone has (within
+/// 0.5 % of frames, as `under_gpu_load_...` asks): planned by the median
+/// render time, not the lower quartile, it cost up to 10 % more.
+#[test]
+fn no_frame_is_shown_before_its_target_refresh() {
+    for (base, spread) in [(0.6, 0.3), (0.85, 0.3), (0.9, 0.3), (0.95, 0.2), (1.0, 0.3)] {
+        let frames = run_jittered(base, spread, true);
+        let early: Vec<(u64, f64)> = frames
+            .iter()
+            .filter(|f| (f.shown_ns as f64) < f.target_ns as f64 - 0.5 * PERIOD as f64)
+            .map(|f| (f.index, (f.target_ns as f64 - f.shown_ns as f64) / 1e6))
+            .collect();
+        let missed = |r: &[dioptra::display::stats::FrameRecord]| -> u32 {
+            r.iter().map(|f| f.missed).sum()
+        };
+        let fifo = missed(&run_jittered(base, spread, false));
+        let held = frames.iter().filter(|f| f.held_ms > 0.0).count();
+        eprintln!(
+            "render {base}..{} periods: missed paced {}, unpaced {fifo}; {held} held",
+            base + spread,
+            missed(&frames)
+        );
+        assert!(
+            early.is_empty(),
+            "render {base}..{}: {} frames shown early (index, ms before the target): {:?}",
+            base + spread,
+            early.len(),
+            &early[..early.len().min(8)]
+        );
+        assert!(
+            missed(&frames) as f64 <= fifo as f64 + 0.005 * frames.len() as f64,
+            "render {base}..{}: paced missed {}, unpaced {fifo}",
+            base + spread,
+            missed(&frames)
+        );
+    }
+}

@@ -20,6 +20,13 @@ pub trait Presenter {
         let _ = index;
         None
     }
+    /// What became known of earlier frames' display since the last call,
+    /// without presenting and without waiting (the compositor's feedback
+    /// that has arrived). None known where the presenter learns only by
+    /// presenting.
+    fn poll(&mut self) -> Result<Vec<Shown>> {
+        Ok(Vec::new())
+    }
     /// Submits it for presentation. Returns what became known by then of
     /// earlier frames (or this one), in presentation order: the compositor's
     /// feedback, or, without it, a FIFO queue on Wayland learns of frame n
@@ -44,6 +51,10 @@ pub struct Shown {
     pub observed: bool,
 }
 
+/// While a frame is held before presenting, the display's feedback is read
+/// this often.
+const HOLD_POLL_NS: u64 = 1_000_000;
+
 /// Start every this many frames one period early to measure the display
 /// (see `Pacer::plan_probe`).
 pub const PROBE_EVERY: u64 = 32;
@@ -57,9 +68,11 @@ pub struct DriveOptions {
 struct Pending {
     plan: FramePlan,
     wake: u64,
-    /// When `render` returned (the CPU's part done) and the frame was
-    /// presented: the commit.
+    /// When `render` returned (the CPU's part done).
     submitted: u64,
+    /// When the frame was presented: `submitted`, or later where the frame
+    /// was held so as not to be shown before its target.
+    presented: u64,
     /// When `present` returned (after any wait of FIFO's).
     commit: u64,
     gpu_ms: f64,
@@ -99,6 +112,22 @@ impl FrameLoop {
         let plane = sequential_planes.map(|n| plane_for_refresh(plan.target_refresh, n));
         let gpu_ms = presenter.render(&plan, plane)?;
         let submitted = clock.now_ns();
+        let mut done = Vec::new();
+        if !self.unpaced {
+            // Held until it cannot make a refresh before its target, by the
+            // phase the display reported last (re-read while held: a frame
+            // shown meanwhile may move it).
+            loop {
+                let shown = presenter.poll()?;
+                self.record(pacer, presenter, shown, &mut done);
+                let now = clock.now_ns();
+                match pacer.earliest_handover_ns(&plan) {
+                    Some(t) if t > now => clock.sleep_until_ns(t.min(now + HOLD_POLL_NS)),
+                    _ => break,
+                }
+            }
+        }
+        let presented = clock.now_ns();
         let shown = presenter.present(&plan)?;
         let commit = clock.now_ns();
         self.handed_over = Some((plan, plane));
@@ -106,11 +135,24 @@ impl FrameLoop {
             plan,
             wake,
             submitted,
+            presented,
             commit,
             gpu_ms,
             plane,
         });
-        let mut done = Vec::new();
+        self.record(pacer, presenter, shown, &mut done);
+        Ok(done)
+    }
+
+    /// The frames `shown` reports on (and those before them, shown
+    /// unobserved), told to the pacer, as records into `done`.
+    fn record(
+        &mut self,
+        pacer: &mut Pacer,
+        presenter: &mut dyn Presenter,
+        shown: Vec<Shown>,
+        done: &mut Vec<FrameRecord>,
+    ) {
         for fb in shown {
             // Earlier frames were shown too, unobserved.
             while let Some(pos) = self.pending.iter().position(|p| p.plan.index <= fb.index) {
@@ -122,7 +164,10 @@ impl FrameLoop {
                 let gpu = presenter.gpu_done(p.plan.index);
                 let handover = gpu.map_or(p.submitted, |g| g.end_ns.max(p.submitted));
                 let outcome = if observed {
-                    pacer.presented(&p.plan, handover - p.wake, handover, fb.at_ns)
+                    // Its render time ends at the hand-over; the deadline
+                    // learns from when the compositor could first take it.
+                    let taken = handover.max(p.presented);
+                    pacer.presented(&p.plan, handover - p.wake, taken, fb.at_ns)
                 } else {
                     pacer.presented_unobserved(&p.plan, handover - p.wake, handover)
                 };
@@ -140,6 +185,7 @@ impl FrameLoop {
                     late_refreshes: outcome.late_refreshes,
                     target_refresh: p.plan.target_refresh,
                     shown_refresh: outcome.shown_refresh,
+                    held_ms: (p.presented - p.submitted) as f64 / 1e6,
                     cpu_ms: (p.submitted - p.wake) as f64 / 1e6,
                     gpu_ms: gpu.map_or(p.gpu_ms, |g| g.gpu_ms),
                     plane: p.plane,
@@ -147,7 +193,6 @@ impl FrameLoop {
                 });
             }
         }
-        Ok(done)
     }
 
     /// Frames presented whose display time is still unknown.

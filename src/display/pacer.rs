@@ -34,7 +34,7 @@
 //! Psychtoolbox does), so that a scene slower than a period, which shows
 //! only multiples of it, still counts its misses right.
 
-use crate::stats::median;
+use crate::stats::{median, percentile};
 use std::collections::VecDeque;
 
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize)]
@@ -271,6 +271,46 @@ impl Pacer {
         median(self.render_ns.iter().map(|&v| v as f64)) + self.cfg.safety_ns as f64
     }
 
+    /// The earliest hand-over at which the frame planned as `plan` can no
+    /// longer be shown before its target: past the deadline of the refresh
+    /// before it, reckoned from the latest observed present (the phase may
+    /// have moved since the plan). What a frame shows is decided for its
+    /// target refresh (a trial's stimulus, an animation's moment), and FIFO
+    /// shows a frame at the first refresh it makes: a frame planned to skip
+    /// a refresh that it then makes after all, its render quicker than the
+    /// typical one the plan assumed, would shorten a stimulus by a refresh
+    /// and no miss count would say so. The deadline there is the bracket's
+    /// upper end, or the latest hand-over seen to make a refresh where a
+    /// compositor took one later than that, plus the safety margin for the
+    /// display's jitter; the previous refresh itself before any miss. None
+    /// without exact feedback (the phase is not known), or where the hold
+    /// is already past.
+    pub fn earliest_handover_ns(&self, plan: &FramePlan) -> Option<u64> {
+        let (at, refresh) = self.anchor?;
+        if !self.last_exact {
+            return None;
+        }
+        let (_, hi) = self.deadline_ns()?;
+        let latest_hit = self.deadline_hits.iter().copied().fold(hi, f64::max);
+        let after = latest_hit.min(self.period_ns) + self.cfg.safety_ns as f64;
+        // The refresh after which the one before the target takes its last frame.
+        let before = plan.target_refresh as f64 - 2.0 - refresh as f64;
+        let t = at as f64 + before * self.period_ns + after;
+        (t > at as f64).then_some(t as u64)
+    }
+
+    /// A quick render, wake-up to hand-over: the lower quartile of the
+    /// recent ones. A frame is planned for a refresh it makes this fast
+    /// (one in four recent frames did): slower, it is shown a refresh late
+    /// and counted as a miss; planned for the refresh after, it would be a
+    /// miss for sure. Against a simulated compositor (tests/pacer.rs) the
+    /// median missed up to 10 % more refreshes than FIFO alone, the lower
+    /// quartile as many.
+    fn quick_ns(&self) -> f64 {
+        // NaN before any frame: then nothing is known to be given up.
+        percentile(self.render_ns.iter().map(|&v| v as f64), 25.0).max(0.0)
+    }
+
     /// Plans the next frame at time `now`. A `probe` frame starts one period
     /// early, so that presenting it waits for the previous frame to be shown:
     /// on a FIFO queue that reports nothing else, that wait is the measurement.
@@ -299,10 +339,11 @@ impl Pacer {
             Some((at, refresh)) => {
                 // The first refresh after the anchor that a frame started now
                 // may still make: by the sure deadline, not the aim, and in
-                // its typical time, not the budget (a frame already behind
-                // its aim starts at once rather than give up a refresh it
-                // will likely still make: giving it up is a sure miss).
-                let ready = now as f64 + self.expected_ns() + sure_lead;
+                // a quick time, not the budget (a frame already behind its
+                // aim starts at once rather than give up a refresh it may
+                // still make: it is held until that refresh cannot show it,
+                // `earliest_handover_ns`, so giving one up is a sure miss).
+                let ready = now as f64 + self.quick_ns() + sure_lead;
                 let mut k = (((ready - at as f64) / self.period_ns).ceil()).max(1.0) as u64;
                 // FIFO shows one frame a refresh: those in flight since the
                 // anchor's frame hold the refreshes before this one. (Counted

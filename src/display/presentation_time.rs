@@ -106,6 +106,16 @@ impl PresentationFeedback {
     pub fn poll(&mut self) -> Result<Vec<FrameFeedback>> {
         self.conn.flush().map_err(lost)?;
         if let Some(guard) = self.queue.prepare_read() {
+            // Read only what is there: libwayland's read waits for every
+            // thread that prepared a read to read too, and winit's
+            // pump_events thread sits prepared in a poll until the
+            // compositor sends something (after a present, soon; while a
+            // frame is held before its present, maybe never). Dropping the
+            // guard cancels the read.
+            if !readable(&guard) {
+                drop(guard);
+                return self.dispatch();
+            }
             match guard.read() {
                 Ok(_) => {}
                 Err(wayland_backend::client::WaylandError::Io(e))
@@ -113,6 +123,11 @@ impl PresentationFeedback {
                 Err(e) => return Err(lost(e)),
             }
         }
+        self.dispatch()
+    }
+
+    /// The events read so far, dispatched to the feedback they answer.
+    fn dispatch(&mut self) -> Result<Vec<FrameFeedback>> {
         self.queue
             .dispatch_pending(&mut self.state)
             .map_err(|e| match e {
@@ -121,6 +136,19 @@ impl PresentationFeedback {
             })?;
         Ok(std::mem::take(&mut self.state.frames))
     }
+}
+
+/// Whether the connection's socket has data to read now.
+fn readable(guard: &wayland_backend::client::ReadEventsGuard) -> bool {
+    use std::os::fd::AsRawFd;
+    let mut fd = libc::pollfd {
+        fd: guard.connection_fd().as_raw_fd(),
+        events: libc::POLLIN,
+        revents: 0,
+    };
+    // SAFETY: one valid pollfd, a zero timeout.
+    let n = unsafe { libc::poll(&mut fd, 1, 0) };
+    n > 0 && fd.revents & (libc::POLLIN | libc::POLLERR | libc::POLLHUP) != 0
 }
 
 impl Dispatch<wl_registry::WlRegistry, ()> for State {

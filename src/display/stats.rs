@@ -8,9 +8,13 @@ use serde::Serialize;
 pub struct FrameRecord {
     pub index: u64,
     pub wake_ns: u64,
-    /// Handed over: the later of the commit (vkQueuePresentKHR called) and
-    /// the end of the frame's GPU work.
+    /// Ready to hand over: the later of the end of its recording and
+    /// submission and the end of the frame's GPU work (vkQueuePresentKHR
+    /// is called `held_ms` after the submission).
     pub submit_ns: u64,
+    /// Held after rendering so as not to be shown before its target
+    /// refresh (`Pacer::earliest_handover_ns`), ms.
+    pub held_ms: f64,
     /// When vkQueuePresentKHR returned (FIFO may hold it until a refresh).
     pub commit_ns: u64,
     /// When the frame's GPU work ended (its last timestamp on this clock),

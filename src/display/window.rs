@@ -586,6 +586,15 @@ impl Presenter for WindowPresenter<'_> {
         self.gpu_done_of(&times)
     }
 
+    fn poll(&mut self) -> Result<Vec<Shown>> {
+        let now = self.clock.now_ns();
+        Ok(self
+            .poll_shown(now)?
+            .into_iter()
+            .filter(|s| s.index < MEASURE_BASE)
+            .collect())
+    }
+
     fn present(&mut self, plan: &FramePlan) -> Result<Vec<Shown>> {
         let index = self.acquired.take().context("no image acquired")?;
         if let Some(fb) = self.feedback.as_mut() {
