@@ -20,7 +20,7 @@
 
 use super::bessel::jinc;
 use super::quadrature;
-use super::zernike::{Coefficients, ZernikeError};
+use super::zernike::{Coefficients, Polynomial, ZernikeError};
 use rustfft::num_complex::Complex64;
 use std::f64::consts::PI;
 
@@ -85,6 +85,8 @@ pub struct PupilFunction {
     pub defocus_d: f64,
     /// Higher-order terms (µm), over `pupil_m` (already rescaled).
     aberrations: Coefficients,
+    /// The same, as a polynomial in x and y (what the quadratures evaluate).
+    polynomial: Polynomial,
 }
 
 impl PupilFunction {
@@ -106,6 +108,11 @@ impl PupilFunction {
                 pupil_mm,
                 terms: Vec::new(),
             },
+            polynomial: Coefficients {
+                pupil_mm,
+                terms: Vec::new(),
+            }
+            .polynomial(),
         })
     }
 
@@ -115,6 +122,7 @@ impl PupilFunction {
         // The pupil in mm as given (pupil_m·1e3 can round above it).
         let mut r = c.rescaled(self.aberrations.pupil_mm)?;
         r.terms.extend(self.aberrations.terms);
+        self.polynomial = r.polynomial();
         self.aberrations = r;
         Ok(self)
     }
@@ -125,8 +133,13 @@ impl PupilFunction {
 
     /// W (m) at normalised pupil polar coordinates (ρ ≤ 1).
     pub fn wavefront_m(&self, rho: f64, theta: f64) -> f64 {
-        let r = 0.5 * self.pupil_m * rho;
-        0.5 * self.defocus_d * r * r + 1e-6 * self.aberrations.wavefront_um(rho, theta)
+        self.wavefront_xy_m(rho * theta.cos(), rho * theta.sin())
+    }
+
+    /// W (m) at normalised pupil coordinates (x right, y up; x² + y² ≤ 1).
+    pub fn wavefront_xy_m(&self, x: f64, y: f64) -> f64 {
+        let r = 0.5 * self.pupil_m;
+        0.5 * self.defocus_d * r * r * (x * x + y * y) + 1e-6 * self.polynomial.eval(x, y)
     }
 
     /// Cutoff frequency 2R/λ (cycles per radian).
@@ -167,10 +180,7 @@ impl PupilFunction {
         let k = 2.0 * PI / self.wavelength_m;
         let (ca, sa) = (angle.cos(), angle.sin());
         // Points in units of R in the shear frame, rotated onto the pupil.
-        let w = |xs: f64, y: f64| {
-            let (px, py) = (xs * ca - y * sa, xs * sa + y * ca);
-            self.wavefront_m(px.hypot(py).min(1.0), py.atan2(px))
-        };
+        let w = |xs: f64, y: f64| self.wavefront_xy_m(xs * ca - y * sa, xs * sa + y * ca);
         let phase = |x: f64, y: f64| k * (w(x + sigma, y) - w(x - sigma, y));
         Ok(overlap_integral(sigma, n_phi, Some(n_eta), phase))
     }
@@ -323,12 +333,8 @@ impl FixedFrequencyOtf {
             PI * (1.0 - (-a).exp()) / a
         };
         let (ca, sa) = (angle.cos(), angle.sin());
-        let w_hoa = |xs: f64, y: f64| {
-            let (px, py) = (xs * ca - y * sa, xs * sa + y * ca);
-            1e-6 * pupil
-                .aberrations
-                .wavefront_um(px.hypot(py).min(1.0), py.atan2(px))
-        };
+        let w_hoa =
+            |xs: f64, y: f64| 1e-6 * pupil.polynomial.eval(xs * ca - y * sa, xs * sa + y * ca);
         let rule_phi = quadrature::cached(n_phi);
         let rule_eta = quadrature::cached(n_eta);
         let mut chords = Vec::with_capacity(2 * rule_phi.nodes.len());

@@ -71,16 +71,25 @@ impl Mode {
         (k * (self.n as f64 + 1.0)).sqrt()
     }
 
-    /// R_n^|m|(ρ) by its explicit sum.
-    pub fn radial(self, rho: f64) -> f64 {
+    /// R_n^|m|(ρ) = Σ_k c_k ρ^(n−2k): (power, c_k) for k = 0..=(n−|m|)/2,
+    /// c_k = (−1)^k (n−k)! / (k! ((n+|m|)/2−k)! ((n−|m|)/2−k)!).
+    pub fn radial_terms(self) -> Vec<(u32, f64)> {
         let (n, m) = (self.n as i64, self.m.unsigned_abs() as i64);
         let fact = |k: i64| (1..=k).map(|i| i as f64).product::<f64>();
         (0..=(n - m) / 2)
             .map(|k| {
                 let c = fact(n - k) / (fact(k) * fact((n + m) / 2 - k) * fact((n - m) / 2 - k));
                 let sign = if k % 2 == 0 { 1.0 } else { -1.0 };
-                sign * c * rho.powi((n - 2 * k) as i32)
+                ((n - 2 * k) as u32, sign * c)
             })
+            .collect()
+    }
+
+    /// R_n^|m|(ρ) by its explicit sum.
+    pub fn radial(self, rho: f64) -> f64 {
+        self.radial_terms()
+            .into_iter()
+            .map(|(p, c)| c * rho.powi(p as i32))
             .sum()
     }
 
@@ -91,9 +100,40 @@ impl Mode {
         if self.m >= 0 {
             a * (m * theta).cos()
         } else {
-            -a * (-m * theta).sin()
+            // −sin(mθ) = sin(|m|θ): Z(1,−1) = 2ρ sin θ, tilt about x.
+            -a * (m * theta).sin()
         }
     }
+}
+
+/// A wavefront as a polynomial in Cartesian pupil coordinates (units of the
+/// pupil radius, x right, y up, θ = atan2(y, x)): W(x, y) = Σ a_ij x^i y^j
+/// (µm), the exact expansion of its Zernike terms. It costs (n + 1)²
+/// multiply-adds a point for radial order n, where the terms cost a
+/// factorial sum, a power and a cosine each (the aberrated OTF's quadrature
+/// evaluates W at every node: `crate::optics::wave::FixedFrequencyOtf`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Polynomial {
+    degree: usize,
+    /// The coefficient of x^i y^j at i·(degree + 1) + j.
+    a: Vec<f64>,
+}
+
+impl Polynomial {
+    /// W (µm) at (x, y).
+    pub fn eval(&self, x: f64, y: f64) -> f64 {
+        let w = self.degree + 1;
+        let mut acc = 0.0;
+        for i in (0..w).rev() {
+            let row = &self.a[i * w..i * w + w - i];
+            acc = acc * x + row.iter().rev().fold(0.0, |p, &c| p * y + c);
+        }
+        acc
+    }
+}
+
+fn binomial(n: usize, k: usize) -> f64 {
+    (0..k).fold(1.0, |b, i| b * (n - i) as f64 / (i + 1) as f64)
 }
 
 /// Zernike coefficients (µm) of a wavefront over a pupil of stated diameter.
@@ -126,6 +166,39 @@ impl Coefficients {
             pupil_mm,
             terms: out,
         })
+    }
+
+    /// The same wavefront as a polynomial in x and y. Each term is
+    /// N Σ_k c_k (x² + y²)^((n − 2k − |m|)/2) · A(x, y), with A = ρ^|m| cos(|m|θ)
+    /// = Re (x + iy)^|m| for m ≥ 0 and ρ^|m| sin(|m|θ) = Im (x + iy)^|m|
+    /// for m < 0, both by the binomial theorem.
+    pub fn polynomial(&self) -> Polynomial {
+        let degree = self.terms.iter().map(|t| t.0.n as usize).max().unwrap_or(0);
+        let w = degree + 1;
+        let mut a = vec![0.0; w * w];
+        for &(mode, c) in &self.terms {
+            let am = mode.m.unsigned_abs() as usize;
+            // A's coefficients: (power of x, power of y, value).
+            let angular: Vec<(usize, usize, f64)> = (0..=am)
+                .filter_map(|l| {
+                    // i^l: real for even l, imaginary for odd.
+                    let (re, im) = [(1.0, 0.0), (0.0, 1.0), (-1.0, 0.0), (0.0, -1.0)][l % 4];
+                    let v = if mode.m >= 0 { re } else { im };
+                    (v != 0.0).then(|| (am - l, l, binomial(am, l) * v))
+                })
+                .collect();
+            let scale = c * mode.normalisation();
+            for (power, ck) in mode.radial_terms() {
+                let j = (power as usize - am) / 2;
+                for t in 0..=j {
+                    let bt = scale * ck * binomial(j, t);
+                    for &(px, py, v) in &angular {
+                        a[(px + 2 * t) * w + py + 2 * (j - t)] += bt * v;
+                    }
+                }
+            }
+        }
+        Polynomial { degree, a }
     }
 
     /// W(ρ, θ) in µm over this pupil.
@@ -218,6 +291,60 @@ mod tests {
             assert!((z.eval(rho, 0.7) - want).abs() < 1e-14);
         }
         assert!(Mode::new(3, 0).is_err() && Mode::new(2, 4).is_err());
+    }
+
+    /// The Cartesian polynomial is the terms' wavefront: every mode to
+    /// radial order 12 alone (a unit coefficient), and all of them at once
+    /// with varied coefficients, at 400 points over the unit disc (by a
+    /// hash, rim included), against the polar sum. Known answers too:
+    /// Z(2,0) = √3(2x² + 2y² − 1), Z(2,2) = √6(x² − y²), Z(1,−1) = 2y.
+    #[test]
+    fn the_cartesian_polynomial_is_the_zernike_sum() {
+        let points: Vec<(f64, f64)> = (0..400u64)
+            .map(|i| {
+                let h = i.wrapping_mul(0x9E37_79B9_7F4A_7C15);
+                let u = (h >> 11) as f64 / (1u64 << 53) as f64;
+                let v = (h.rotate_left(21) >> 11) as f64 / (1u64 << 53) as f64;
+                let rho = if i % 20 == 0 { 1.0 } else { u.sqrt() };
+                (rho, 2.0 * PI * v)
+            })
+            .collect();
+        let check = |c: &Coefficients| {
+            let p = c.polynomial();
+            let scale = c.terms.iter().map(|t| t.1.abs()).sum::<f64>().max(1.0);
+            for &(rho, theta) in &points {
+                let (x, y) = (rho * theta.cos(), rho * theta.sin());
+                let (got, want) = (p.eval(x, y), c.wavefront_um(rho, theta));
+                assert!(
+                    (got - want).abs() < 1e-9 * scale,
+                    "{:?} at rho {rho} theta {theta}: {got} vs {want}",
+                    c.terms
+                );
+            }
+        };
+        let last = (12 * 14 + 12) / 2;
+        for j in 0..=last {
+            check(&Coefficients::from_osa(6.0, &[(j, 1.0)]).unwrap());
+        }
+        let all: Vec<(usize, f64)> = (0..=last).map(|j| (j, 0.3 - 0.01 * j as f64)).collect();
+        check(&Coefficients::from_osa(6.0, &all).unwrap());
+        let (x, y) = (0.3, -0.55);
+        let one = |j: usize| {
+            Coefficients::from_osa(6.0, &[(j, 1.0)])
+                .unwrap()
+                .polynomial()
+        };
+        let r2 = x * x + y * y;
+        assert!((one(4).eval(x, y) - 3f64.sqrt() * (2.0 * r2 - 1.0)).abs() < 1e-14);
+        assert!((one(5).eval(x, y) - 6f64.sqrt() * (x * x - y * y)).abs() < 1e-14);
+        assert!((one(1).eval(x, y) - 2.0 * y).abs() < 1e-14);
+        assert_eq!(
+            Coefficients::from_osa(6.0, &[])
+                .unwrap()
+                .polynomial()
+                .eval(x, y),
+            0.0
+        );
     }
 
     /// Defocus over 6 mm seen over 3 mm: Z(2,0) scales by ε² and the
