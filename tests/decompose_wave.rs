@@ -2,14 +2,16 @@
 //! ideal`, issue 26 item 6): its transfer functions are the defocused
 //! pupil's OTF, computed here independently (`optics::wave::defocus_otf`
 //! at each bin's frequency); each fit is the better one under the eye it
-//! was fitted for, scored by `simulate stack`; an eye the solvers cannot
-//! take is refused in one line. The GPU's passes solve the same problem.
+//! was fitted for, scored by `simulate stack`; an aberrated eye's complex K
+//! has its adjoint, and its fit is the better one under that eye; what the
+//! solvers cannot take is refused in one line. The GPU's passes solve the
+//! same problem (real K only).
 
 #[path = "common/mod.rs"]
 mod common;
 
 use dioptra::calibration::Calibration;
-use dioptra::decompose::problem::{eye_problem, DecomposeOptions, Processor};
+use dioptra::decompose::problem::{eye_problem, DecomposeOptions, Method, Processor};
 use dioptra::decompose::{gpu, solve};
 use dioptra::optics::wave::defocus_otf;
 use dioptra::sim::wave_grid::WaveEye;
@@ -134,7 +136,7 @@ fn the_fit_blurs_with_the_defocused_pupils_otf() {
                 } / ph as f64;
                 let f = (x as f64 / pw as f64).hypot(fy);
                 let want = defocus_otf(4e-3, 555e-9, d - a, f / rad_per_px);
-                worst = worst.max((v as f64 - want).abs());
+                worst = worst.max((v.re as f64 - want).abs()).max(v.im.abs() as f64);
                 checked += 1;
             }
         }
@@ -160,7 +162,7 @@ fn the_fit_blurs_with_the_defocused_pupils_otf() {
         .flatten()
         .flatten()
         .zip(g.iter().flatten().flatten())
-        .fold(0.0f32, |m, (a, b)| m.max((a - b).abs()));
+        .fold(0.0f32, |m, (a, b)| m.max((a - b).norm()));
     assert!(apart > 0.05, "wave and disc transfers within {apart}");
     let _ = std::fs::remove_dir_all(&dir);
 }
@@ -203,6 +205,147 @@ fn each_fit_is_best_under_its_own_eye() {
     }
 }
 
+/// The typical eye's K is complex (its aberrations have no symmetry), and
+/// the operator's adjoint is its adjoint: ⟨A x, y⟩ = ⟨x, Aᵀ y⟩ for random
+/// layers x and retinal images y, within 1e-5 relative (f32 transforms;
+/// 9.5e-8 here). An adjoint without the conjugate fails it (tried by hand:
+/// 5.9e-2 off).
+#[test]
+fn an_aberrated_eyes_operator_has_its_adjoint() {
+    let dir = render("adjoint");
+    let cal = Calibration::load(&tiny()).unwrap();
+    let eye = WaveEye::new(
+        4.0,
+        dioptra::optics::eye_model::EyeModel::typical(),
+        dioptra::optics::chromatic::Light::monochromatic(555.0).unwrap(),
+        555.0,
+    )
+    .unwrap();
+    // The FISTA method's start: the render's own layers, not the closed form.
+    let o = DecomposeOptions {
+        iterations: 1,
+        method: Method::Fista,
+        eye: Some(Arc::new(eye)),
+        ..DecomposeOptions::default()
+    };
+    let p = eye_problem(&dir, &cal, 0, &o).unwrap();
+    let op = &p.op;
+    assert!(op.complex(), "the typical eye's transfers are real");
+    let imag = op
+        .otf_values()
+        .iter()
+        .flatten()
+        .flatten()
+        .fold(0.0f32, |m, h| m.max(h.im.abs()));
+    assert!(imag > 1e-3, "largest imaginary part {imag}");
+    let mut seed = 7u64;
+    let mut rand = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 40) as f32 / (1u64 << 24) as f32 - 0.5
+    };
+    let x: Vec<Vec<Vec<f32>>> = p
+        .start
+        .iter()
+        .map(|l| {
+            l.iter()
+                .map(|c| c.iter().map(|_| rand()).collect())
+                .collect()
+        })
+        .collect();
+    let y: Vec<Vec<Vec<f32>>> = p
+        .targets
+        .iter()
+        .map(|t| {
+            t.iter()
+                .map(|c| c.iter().map(|_| rand()).collect())
+                .collect()
+        })
+        .collect();
+    let dot = |a: &[Vec<Vec<f32>>], b: &[Vec<Vec<f32>>]| -> f64 {
+        a.iter()
+            .flatten()
+            .flatten()
+            .zip(b.iter().flatten().flatten())
+            .map(|(&u, &v)| u as f64 * v as f64)
+            .sum()
+    };
+    let (ax_y, x_aty) = (dot(&op.forward(&x), &y), dot(&x, &op.adjoint(&y)));
+    let rel = (ax_y - x_aty).abs() / ax_y.abs().max(x_aty.abs());
+    println!("<Ax, y> {ax_y:.6e}, <x, A^T y> {x_aty:.6e}: {rel:.2e}");
+    assert!(rel < 1e-5, "<Ax, y> {ax_y} against <x, A^T y> {x_aty}");
+    // The closed form's Hermitian per-bin solve, from the tent's layers:
+    // it fits the typical eye better than they do (2.27e-4 to 1.47e-4
+    // here; without the conjugate in the normal matrix it gave NaN).
+    let cf = dioptra::decompose::closed_form::closed_form(op, &p.targets, &p.start, &p.bounds);
+    let mse =
+        |l: &Vec<Vec<Vec<f32>>>| dioptra::decompose::mse(&op.forward(l), &p.targets, &op.weights);
+    let (before, after) = (mse(&p.start), mse(&cf));
+    println!("closed form: MSE {before:.3e} -> {after:.3e}");
+    assert!(after < 0.8 * before, "closed form: MSE {before} -> {after}");
+    let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// `decompose --eye-model typical` (the CPU's solvers, complex K) and
+/// `--eye-model ideal` on one render, each scored by `simulate stack`
+/// through both eyes: each fit has the lower error under the eye it was
+/// fitted for, and the closed form alone, its start, already fits the
+/// typical eye better than the ideal eye's closed form does.
+#[test]
+fn an_aberrated_eyes_fit_is_best_under_that_eye() {
+    let dir = render("typical");
+    let (typ, ideal) = (temp("fit-typical"), temp("fit-ideal"));
+    decompose(&dir, &typ, &["--optics", "wave", "--eye-model", "typical"]);
+    decompose(&dir, &ideal, &["--optics", "wave", "--eye-model", "ideal"]);
+    let report: Value =
+        serde_json::from_slice(&std::fs::read(typ.join("decompose.json")).unwrap()).unwrap();
+    assert_eq!(report["fit_optics"], "wave", "{report}");
+    assert_eq!(report["eye"], "typical", "{report}");
+    let score = |d: &Path, eye: &str| stack_mse_eye(d, eye);
+    let (tt, ti) = (score(&typ, "typical"), score(&ideal, "typical"));
+    let (it, ii) = (score(&typ, "ideal"), score(&ideal, "ideal"));
+    println!("under the typical eye: typical fit {tt:.3e}, ideal fit {ti:.3e}");
+    println!("under the ideal eye: typical fit {it:.3e}, ideal fit {ii:.3e}");
+    assert!(
+        tt < ti,
+        "under the typical eye the typical fit {tt} >= the ideal fit {ti}"
+    );
+    assert!(
+        ii < it,
+        "under the ideal eye the ideal fit {ii} >= the typical fit {it}"
+    );
+    for d in [&dir, &typ, &ideal] {
+        let _ = std::fs::remove_dir_all(d);
+    }
+}
+
+/// [`stack_mse`] through the wave eye `eye` (555 nm).
+fn stack_mse_eye(dir: &Path, eye: &str) -> f64 {
+    let o = dioptra(&[
+        "simulate",
+        "stack",
+        "--from",
+        dir.to_str().unwrap(),
+        "--optics",
+        "wave",
+        "--eye-model",
+        eye,
+        "--states",
+        "5",
+        "--json",
+    ]);
+    ok(&o);
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    v["runs"][0]["states"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| 10f64.powf(-s["psnr_db"].as_f64().unwrap() / 10.0))
+        .sum::<f64>()
+        / 5.0
+}
+
 /// An eye the solvers cannot take, or a wave eye with the geometric
 /// pupil-sampled reference: one line naming the option, a non-zero exit,
 /// nothing written, before any work.
@@ -212,7 +355,10 @@ fn eyes_the_fit_cannot_take_are_refused_in_one_line() {
     let out = temp("bad-out");
     let (d, o) = (dir.to_str().unwrap(), out.to_str().unwrap());
     for (extra, key) in [
-        (vec!["--eye-model", "typical"], "--eye-model: "),
+        (
+            vec!["--eye-model", "typical", "--on", "gpu"],
+            "--eye-model: ",
+        ),
         (
             vec!["--optics", "wave", "--reference", "pupil"],
             "--reference pupil: ",

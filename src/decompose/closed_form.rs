@@ -3,12 +3,13 @@
 //! plane's blur is a convolution, so the regularised least-squares problem
 //! separates per spatial frequency f into a P x P system (P planes):
 //!
-//!   (Σ_s w_s h_s(f) h_s(f)ᵀ + μ I) Ĝ(f) = Σ_s w_s h_s(f) T̂_s(f),
+//!   (Σ_s w_s h_s(f)* h_s(f)ᵀ + μ I) Ĝ(f) = Σ_s w_s h_s(f)* T̂_s(f),
 //!
 //! h_s(f) the planes' OTFs at state s (the simulator's own, so the start
-//! fits the eye the scoring uses), T̂_s the targets' spectra. The matrix is
-//! real and symmetric positive definite (μ > 0): a Cholesky solve per bin,
-//! in f64. It is solved for the start's residual (T_s minus the start's
+//! fits the eye the scoring uses; complex for an aberrated eye, * the
+//! conjugate), T̂_s the targets' spectra. The matrix is Hermitian positive
+//! definite (μ > 0; real and symmetric for real OTFs): a Cholesky solve per
+//! bin, in f64. It is solved for the start's residual (T_s minus the start's
 //! retinal image), so the correction, not the layers, passes through the
 //! grid: it goes back into each layer's raster by normalised
 //! back-projection, L_i = L0_i + R_iᵀ ΔG_i / R_iᵀ 1 (a layer pixel no grid
@@ -27,46 +28,46 @@
 
 use super::operator::{Images, Operator};
 use rayon::prelude::*;
-use rustfft::num_complex::Complex32;
+use rustfft::num_complex::{Complex32, Complex64};
 
 /// The regulariser μ: small against the OTFs' |h| ≤ 1 and Σ w_s = 1, so
 /// bins every plane passes are solved nearly exactly, and bins no plane
 /// passes (beyond every blur's first zero) get a bounded, small answer.
 pub const MU: f64 = 1e-3;
 
-/// Solves the P x P system `m` (row-major, symmetric positive definite)
-/// for the right-hand side `b` in place (Cholesky, f64).
-fn solve_spd(m: &mut [f64], b: &mut [[f64; 2]], p: usize) {
+/// Solves the P x P system `m` (row-major, Hermitian positive definite)
+/// for the right-hand side `b` in place: Cholesky, M = L L^H, in f64. For
+/// real OTFs M is real and symmetric and this is the real Cholesky.
+fn solve_hpd(m: &mut [Complex64], b: &mut [Complex64], p: usize) {
     for j in 0..p {
-        let mut d = m[j * p + j];
+        let mut d = m[j * p + j].re;
         for k in 0..j {
-            d -= m[j * p + k] * m[j * p + k];
+            d -= m[j * p + k].norm_sqr();
         }
         let d = d.max(f64::MIN_POSITIVE).sqrt();
-        m[j * p + j] = d;
+        m[j * p + j] = Complex64::new(d, 0.0);
         for i in j + 1..p {
             let mut s = m[i * p + j];
             for k in 0..j {
-                s -= m[i * p + k] * m[j * p + k];
+                s -= m[i * p + k] * m[j * p + k].conj();
             }
             m[i * p + j] = s / d;
         }
     }
-    for part in 0..2 {
-        for i in 0..p {
-            let mut s = b[i][part];
-            for k in 0..i {
-                s -= m[i * p + k] * b[k][part];
-            }
-            b[i][part] = s / m[i * p + i];
+    // L y = b, then L^H x = y.
+    for i in 0..p {
+        let mut s = b[i];
+        for k in 0..i {
+            s -= m[i * p + k] * b[k];
         }
-        for i in (0..p).rev() {
-            let mut s = b[i][part];
-            for k in i + 1..p {
-                s -= m[k * p + i] * b[k][part];
-            }
-            b[i][part] = s / m[i * p + i];
+        b[i] = s / m[i * p + i].re;
+    }
+    for i in (0..p).rev() {
+        let mut s = b[i];
+        for k in i + 1..p {
+            s -= m[k * p + i].conj() * b[k];
         }
+        b[i] = s / m[i * p + i].re;
     }
 }
 
@@ -108,26 +109,26 @@ pub fn closed_form(op: &Operator, targets: &Images, start: &Images, bounds: &[f3
             .into_par_iter()
             .with_min_len(1024)
             .map(|b| {
-                let mut m = vec![0.0f64; p * p];
-                let mut rhs = vec![[0.0f64; 2]; p];
+                let c64 = |v: Complex32| Complex64::new(v.re as f64, v.im as f64);
+                let mut m = vec![Complex64::new(0.0, 0.0); p * p];
+                let mut rhs = vec![Complex64::new(0.0, 0.0); p];
                 for s in 0..states {
                     let w = op.weights[s];
-                    let ts = t[s][b];
+                    let ts = c64(t[s][b]);
                     for i in 0..p {
-                        let hi = h[s][i][b] as f64;
-                        rhs[i][0] += w * hi * ts.re as f64;
-                        rhs[i][1] += w * hi * ts.im as f64;
+                        let hi = c64(h[s][i][b]).conj();
+                        rhs[i] += w * hi * ts;
                         for j in 0..p {
-                            m[i * p + j] += w * hi * h[s][j][b] as f64;
+                            m[i * p + j] += w * hi * c64(h[s][j][b]);
                         }
                     }
                 }
                 for i in 0..p {
                     m[i * p + i] += MU;
                 }
-                solve_spd(&mut m, &mut rhs, p);
+                solve_hpd(&mut m, &mut rhs, p);
                 rhs.iter()
-                    .map(|v| Complex32::new(v[0] as f32, v[1] as f32))
+                    .map(|v| Complex32::new(v.re as f32, v.im as f32))
                     .collect()
             })
             .collect();

@@ -30,6 +30,11 @@ fn full_grid(op: &Operator) -> Vec<Vec<Vec<f32>>> {
 /// `op` and `bounds` as the GPU pass takes them.
 pub fn inputs(op: &Operator, bounds: &[f32]) -> Result<DecomposeInputs> {
     let (pw, ph) = (op.plan.pw, op.plan.ph);
+    if op.complex() {
+        bail!(
+            "the GPU decomposition takes real OTFs; an aberrated eye's is complex (fit on the CPU)"
+        );
+    }
     if !(pw.is_power_of_two() && ph.is_power_of_two()) {
         bail!("the GPU decomposition needs a plan padded to powers of two, got {pw} x {ph}");
     }

@@ -3,8 +3,10 @@
 //! is A_s L = Σ_i K_si R_i L_i, R_i the bilinear map onto the eye's grid
 //! ([`super::resampler`]) and K_si the disc blur of plane i at state s,
 //! applied per frequency by [`crate::sim::frequency`] (or, for a wave eye,
-//! the eye's OTF: [`wave_transfers`]). Either OTF is real and even, so K_si
-//! is its own transpose and A_s^T r = (R_i^T K_si r)_i.
+//! the eye's OTF: [`wave_transfers`]). The disc's OTF, and an ideal eye's,
+//! is real and even, so K_si is its own transpose; an aberrated eye's is
+//! complex, H(−f) = conj H(f), and K_si^T multiplies by conj H. Either way
+//! A_s^T r = (R_i^T K_si^T r)_i.
 //!
 //! The per-frequency step (multiply-accumulate of spectra by tabulated OTFs)
 //! and the per-pixel steps (resampling, clamping in [`super`]) are separate
@@ -16,6 +18,7 @@ use crate::sim::otf::SimError;
 use crate::sim::resampler::Resampler;
 use crate::sim::spectral::blur_px;
 use crate::sim::wave_grid::{OtfTables, WaveEye};
+use rustfft::num_complex::Complex32;
 use std::sync::Arc;
 
 /// Images per plane (or state), per channel, per pixel.
@@ -55,10 +58,9 @@ pub fn transfers(
 }
 
 /// [`transfers`] through a wave eye: its OTF tables (`crate::sim::wave_grid`,
-/// as `simulate stack --optics wave` blurs with them) as per-bin tables. They
-/// are real and even for an eye without aberrations (sums of the defocused
-/// circular pupil's radial OTF, in any light), so K stays its own transpose;
-/// an aberrated eye is refused (its OTF is complex).
+/// as `simulate stack --optics wave` blurs with them) as per-bin tables:
+/// real for an eye without aberrations (sums of the defocused circular
+/// pupil's radial OTF, in any light), complex for an aberrated one.
 pub fn wave_transfers(
     plan: &Plan,
     grid: &AngularGrid,
@@ -66,12 +68,6 @@ pub fn wave_transfers(
     planes_d: &[f64],
     states_d: &[f64],
 ) -> Result<Vec<Vec<Transfer>>, SimError> {
-    if !eye.real_otf() {
-        return Err(SimError::Invalid(format!(
-            "{}: an aberrated eye's OTF is complex; the decomposition fits real ones",
-            eye.model.name
-        )));
-    }
     let pairs: Vec<(f64, f64)> = states_d
         .iter()
         .flat_map(|&a| planes_d.iter().map(move |&d| (d, a)))
@@ -82,7 +78,13 @@ pub fn wave_transfers(
         .map(|&a| {
             planes_d
                 .iter()
-                .map(|&d| Transfer::Exact(tables.table(d, a).iter().map(|h| h.re).collect()))
+                .map(|&d| {
+                    let h = tables.table(d, a);
+                    match eye.real_otf() {
+                        true => Transfer::Exact(h.iter().map(|h| h.re).collect()),
+                        false => Transfer::Complex(h.to_vec()),
+                    }
+                })
                 .collect()
         })
         .collect())
@@ -91,8 +93,8 @@ pub fn wave_transfers(
 impl Operator {
     /// Each transfer's value at every bin of the plan's half spectrum
     /// (columns of `ph` bins), `[state][plane]`.
-    pub fn otf_values(&self) -> Vec<Vec<Vec<f32>>> {
-        let ones = vec![rustfft::num_complex::Complex32::new(1.0, 0.0); self.plan.bins()];
+    pub fn otf_values(&self) -> Vec<Vec<Vec<Complex32>>> {
+        let ones = vec![Complex32::new(1.0, 0.0); self.plan.bins()];
         self.transfers
             .iter()
             .map(|row| {
@@ -100,11 +102,20 @@ impl Operator {
                     .map(|t| {
                         let mut acc = self.plan.zero_spectrum();
                         self.plan.accumulate_with(&mut acc, &ones, t);
-                        acc.iter().map(|c| c.re).collect()
+                        acc
                     })
                     .collect()
             })
             .collect()
+    }
+
+    /// Whether some K_si is complex (an aberrated eye's), which the GPU's
+    /// passes, taking real OTFs, cannot apply.
+    pub fn complex(&self) -> bool {
+        self.transfers
+            .iter()
+            .flatten()
+            .any(|t| matches!(t, Transfer::Complex(_)))
     }
 
     /// Σ_i OTF_si · X_i for each state, given each plane's spectra.
@@ -125,7 +136,7 @@ impl Operator {
             .collect()
     }
 
-    /// Σ_s OTF_si · Y_s for each plane, given each state's spectra.
+    /// Σ_s conj(OTF_si) · Y_s for each plane, given each state's spectra.
     pub fn combine_states(&self, spectra: &[Vec<Spectrum>]) -> Vec<Vec<Spectrum>> {
         (0..self.planes_d.len())
             .map(|i| {
@@ -133,8 +144,11 @@ impl Operator {
                     .map(|c| {
                         let mut acc = self.plan.zero_spectrum();
                         for (s, sp) in spectra.iter().enumerate() {
-                            self.plan
-                                .accumulate_with(&mut acc, &sp[c], &self.transfers[s][i]);
+                            self.plan.accumulate_adjoint_with(
+                                &mut acc,
+                                &sp[c],
+                                &self.transfers[s][i],
+                            );
                         }
                         acc
                     })

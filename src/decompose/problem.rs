@@ -96,8 +96,8 @@ pub struct DecomposeOptions {
     /// frame solve one problem.
     pub depth_range_d: Option<(f64, f64)>,
     /// The eye the fit models (its transfer functions and the targets'):
-    /// None for the geometric disc; a wave eye without aberrations, whose
-    /// OTF is real ([`super::operator::wave_transfers`]).
+    /// None for the geometric disc; a wave eye, whose OTF is real without
+    /// aberrations and complex with them ([`super::operator::wave_transfers`]).
     pub eye: Option<std::sync::Arc<WaveEye>>,
 }
 
@@ -187,14 +187,15 @@ pub fn check_options(o: &DecomposeOptions) -> Result<()> {
         ));
     }
     if let Some(w) = &o.eye {
-        // The solvers take K real and even (its own transpose, a real
-        // per-bin normal matrix): an aberrated eye's OTF is complex.
-        if !w.real_otf() {
+        // The GPU's passes take real OTFs; an aberrated eye's is complex
+        // (the CPU's solvers take either).
+        if !w.real_otf() && o.on == Processor::Gpu {
             return Err(bad(
                 "--eye-model",
                 format!(
-                    "{}: the decomposition fits real transfer functions, and an eye with \
-                     aberrations or apodisation has a complex OTF (the ideal eye, in any light, fits)",
+                    "{}: an eye with aberrations or apodisation has a complex OTF, which the \
+                     GPU's decomposition does not take (the ideal eye, in any light, does; or \
+                     --on cpu)",
                     w.model.name
                 ),
             ));

@@ -9,11 +9,12 @@
 //!   (`crate::sim::otf::ModelEye`, as `simulate atf --optics wave` computes
 //!   it).
 //!
-//! The decomposition fits with the scoring eye where its solvers can: the
-//! disc, and a wave eye without aberrations (real OTFs,
+//! The decomposition fits with the scoring eye where every solver the study
+//! runs can: the disc, and a wave eye without aberrations (real OTFs,
 //! `crate::decompose::operator::wave_transfers`). An aberrated eye's OTF is
-//! complex, so its optimal rows are the geometric fit seen by that eye, and
-//! the report says so ([`EyeOptics::fit_optics`]).
+//! complex, which the CPU's solvers take but the GPU's passes (the study's
+//! `--optimal-gpu` timing) do not, so its optimal rows are the geometric
+//! fit seen by that eye, and the report says so ([`EyeOptics::fit_optics`]).
 
 use super::otf::{apparent_focus_in, max_plane_defocus, Eye, ModelEye, WeightedPlanes};
 use super::wave_grid::WaveEye;

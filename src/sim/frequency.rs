@@ -67,6 +67,9 @@ pub enum Transfer {
     Exact(Vec<f32>),
     /// pi x diameter: jinc(pi beta |f|) sinc(fx) sinc(fy).
     Analytic(f32),
+    /// Per bin, a complex OTF: an aberrated eye's (`crate::sim::wave_grid`),
+    /// H(−f) = conj H(f), so that a real image stays real. Never a disc's.
+    Complex(Vec<Complex32>),
 }
 
 /// Columns transformed per rayon task.
@@ -365,9 +368,9 @@ impl Plan {
         h
     }
 
-    /// A transfer's value at every bin of the full padded grid (row-major,
-    /// `pw` x `ph`): H is real and even, so the half spectrum's columns
-    /// mirror, H(-f) = H(f).
+    /// A real transfer's value at every bin of the full padded grid
+    /// (row-major, `pw` x `ph`): H is real and even, so the half spectrum's
+    /// columns mirror, H(-f) = H(f). (Of a complex one, the real part.)
     pub fn transfer_full(&self, t: &Transfer) -> Vec<f32> {
         let ones = vec![Complex32::new(1.0, 0.0); self.bins()];
         let mut half = self.zero_spectrum();
@@ -426,7 +429,8 @@ impl Plan {
         let (mode, factor) = match self.transfer(blur_px) {
             Transfer::Identity => (d::DISC_IDENTITY, 0.0),
             Transfer::Uniform(scale) => (d::DISC_UNIFORM, scale as f32),
-            Transfer::Exact(_) => (d::DISC_EXACT, 0.0),
+            // `transfer` gives a disc's, which is real.
+            Transfer::Exact(_) | Transfer::Complex(_) => (d::DISC_EXACT, 0.0),
             Transfer::Analytic(k) => (d::DISC_ANALYTIC, k),
         };
         let n = EXACT_SUPERSAMPLING as f64;
@@ -442,11 +446,22 @@ impl Plan {
         }
     }
 
-    /// acc += H · spec for a transfer from [`Plan::transfer`].
+    /// acc += H* · spec: the adjoint of [`Plan::accumulate_with`] (the same
+    /// for every real transfer).
+    pub fn accumulate_adjoint_with(&self, acc: &mut [Complex32], spec: &[Complex32], t: &Transfer) {
+        match t {
+            Transfer::Complex(h) => accumulate_complex(acc, spec, h, true),
+            real => self.accumulate_with(acc, spec, real),
+        }
+    }
+
+    /// acc += H · spec for a transfer from [`Plan::transfer`] (or a wave
+    /// eye's table).
     pub fn accumulate_with(&self, acc: &mut [Complex32], spec: &[Complex32], t: &Transfer) {
         assert_eq!(acc.len(), spec.len());
         const CHUNK: usize = 4096;
         match t {
+            Transfer::Complex(h) => accumulate_complex(acc, spec, h, false),
             Transfer::Identity => acc
                 .par_chunks_mut(CHUNK)
                 .zip(spec.par_chunks(CHUNK))
@@ -518,4 +533,24 @@ pub fn luminance_f32(px: &[[f32; 3]]) -> Vec<f32> {
 /// One channel of an RGB image.
 pub fn channel(px: &[[f32; 3]], c: usize) -> Vec<f32> {
     px.iter().map(|p| p[c]).collect()
+}
+
+/// acc += H · spec (H* · spec where `conjugate`), bin by bin.
+pub(crate) fn accumulate_complex(
+    acc: &mut [Complex32],
+    spec: &[Complex32],
+    h: &[Complex32],
+    conjugate: bool,
+) {
+    assert_eq!(acc.len(), spec.len());
+    assert_eq!(acc.len(), h.len());
+    const CHUNK: usize = 4096;
+    acc.par_chunks_mut(CHUNK)
+        .zip(spec.par_chunks(CHUNK))
+        .zip(h.par_chunks(CHUNK))
+        .for_each(|((a, s), h)| {
+            for ((a, s), h) in a.iter_mut().zip(s).zip(h) {
+                *a += s * if conjugate { h.conj() } else { *h };
+            }
+        });
 }

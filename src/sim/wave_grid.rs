@@ -203,17 +203,7 @@ impl OtfTables {
 
 /// acc += H · spec, bin by bin.
 pub fn accumulate(acc: &mut [Complex32], spec: &[Complex32], h: &[Complex32]) {
-    assert_eq!(acc.len(), spec.len());
-    assert_eq!(acc.len(), h.len());
-    const CHUNK: usize = 4096;
-    acc.par_chunks_mut(CHUNK)
-        .zip(spec.par_chunks(CHUNK))
-        .zip(h.par_chunks(CHUNK))
-        .for_each(|((a, s), h)| {
-            for ((a, s), h) in a.iter_mut().zip(s).zip(h) {
-                *a += s * h;
-            }
-        });
+    super::frequency::accumulate_complex(acc, spec, h, false);
 }
 
 /// Radial tables of the ideal eye, interpolated onto the bins.
