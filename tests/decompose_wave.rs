@@ -78,20 +78,20 @@ fn decompose(from: &Path, out: &Path, eye: &[&str]) {
 }
 
 /// The luminance MSE over `simulate stack`'s 5 states (the fit's own:
-/// the same range and count) of `dir`, against its reference, through
-/// `optics`.
-fn stack_mse(dir: &Path, optics: &str) -> f64 {
-    let o = dioptra(&[
+/// the same range and count) of `dir`, against its reference, through the
+/// optics `eye` names (`--optics wave --eye-model typical`, ...).
+fn stack_mse(dir: &Path, eye: &[&str]) -> f64 {
+    let mut args = vec![
         "simulate",
         "stack",
         "--from",
         dir.to_str().unwrap(),
-        "--optics",
-        optics,
         "--states",
         "5",
         "--json",
-    ]);
+    ];
+    args.extend(eye);
+    let o = dioptra(&args);
     ok(&o);
     let v: Value = serde_json::from_slice(&o.stdout).unwrap();
     v["runs"][0]["states"]
@@ -188,8 +188,9 @@ fn each_fit_is_best_under_its_own_eye() {
     let report: Value =
         serde_json::from_slice(&std::fs::read(disc.join("decompose.json")).unwrap()).unwrap();
     assert_eq!(report["fit_optics"], "geometric", "{report}");
-    let (ww, wd) = (stack_mse(&wave, "wave"), stack_mse(&disc, "wave"));
-    let (dw, dd) = (stack_mse(&wave, "geometric"), stack_mse(&disc, "geometric"));
+    let (w, g) = (["--optics", "wave"], ["--optics", "geometric"]);
+    let (ww, wd) = (stack_mse(&wave, &w), stack_mse(&disc, &w));
+    let (dw, dd) = (stack_mse(&wave, &g), stack_mse(&disc, &g));
     println!("under the wave eye: wave fit {ww:.3e}, disc fit {wd:.3e}");
     println!("under the disc: wave fit {dw:.3e}, disc fit {dd:.3e}");
     assert!(
@@ -302,7 +303,7 @@ fn an_aberrated_eyes_fit_is_best_under_that_eye() {
         serde_json::from_slice(&std::fs::read(typ.join("decompose.json")).unwrap()).unwrap();
     assert_eq!(report["fit_optics"], "wave", "{report}");
     assert_eq!(report["eye"], "typical", "{report}");
-    let score = |d: &Path, eye: &str| stack_mse_eye(d, eye);
+    let score = |d: &Path, eye: &str| stack_mse(d, &["--optics", "wave", "--eye-model", eye]);
     let (tt, ti) = (score(&typ, "typical"), score(&ideal, "typical"));
     let (it, ii) = (score(&typ, "ideal"), score(&ideal, "ideal"));
     println!("under the typical eye: typical fit {tt:.3e}, ideal fit {ti:.3e}");
@@ -318,32 +319,6 @@ fn an_aberrated_eyes_fit_is_best_under_that_eye() {
     for d in [&dir, &typ, &ideal] {
         let _ = std::fs::remove_dir_all(d);
     }
-}
-
-/// [`stack_mse`] through the wave eye `eye` (555 nm).
-fn stack_mse_eye(dir: &Path, eye: &str) -> f64 {
-    let o = dioptra(&[
-        "simulate",
-        "stack",
-        "--from",
-        dir.to_str().unwrap(),
-        "--optics",
-        "wave",
-        "--eye-model",
-        eye,
-        "--states",
-        "5",
-        "--json",
-    ]);
-    ok(&o);
-    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
-    v["runs"][0]["states"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|s| 10f64.powf(-s["psnr_db"].as_f64().unwrap() / 10.0))
-        .sum::<f64>()
-        / 5.0
 }
 
 /// An eye the solvers cannot take, or a wave eye with the geometric
