@@ -77,6 +77,26 @@ fn decompose(from: &Path, out: &Path, eye: &[&str]) {
     ok(&dioptra(&args));
 }
 
+/// Two fits (name, folder, the `simulate stack` options of the eye each was
+/// fitted for), each scored under both eyes: each has the lower error under
+/// its own.
+fn each_fit_is_best_under_its_eye(a: (&str, &Path, &[&str]), b: (&str, &Path, &[&str])) {
+    for (own, other) in [(a, b), (b, a)] {
+        let (mine, theirs) = (stack_mse(own.1, own.2), stack_mse(other.1, own.2));
+        println!(
+            "under the {} eye: {} fit {mine:.3e}, {} fit {theirs:.3e}",
+            own.0, own.0, other.0
+        );
+        assert!(
+            mine < theirs,
+            "under the {} eye the {} fit {mine} >= the {} fit {theirs}",
+            own.0,
+            own.0,
+            other.0
+        );
+    }
+}
+
 /// The luminance MSE over `simulate stack`'s 5 states (the fit's own:
 /// the same range and count) of `dir`, against its reference, through the
 /// optics `eye` names (`--optics wave --eye-model typical`, ...).
@@ -188,18 +208,9 @@ fn each_fit_is_best_under_its_own_eye() {
     let report: Value =
         serde_json::from_slice(&std::fs::read(disc.join("decompose.json")).unwrap()).unwrap();
     assert_eq!(report["fit_optics"], "geometric", "{report}");
-    let (w, g) = (["--optics", "wave"], ["--optics", "geometric"]);
-    let (ww, wd) = (stack_mse(&wave, &w), stack_mse(&disc, &w));
-    let (dw, dd) = (stack_mse(&wave, &g), stack_mse(&disc, &g));
-    println!("under the wave eye: wave fit {ww:.3e}, disc fit {wd:.3e}");
-    println!("under the disc: wave fit {dw:.3e}, disc fit {dd:.3e}");
-    assert!(
-        ww < wd,
-        "under the wave eye the wave fit {ww} >= the disc fit {wd}"
-    );
-    assert!(
-        dd < dw,
-        "under the disc the disc fit {dd} >= the wave fit {dw}"
+    each_fit_is_best_under_its_eye(
+        ("wave", &wave, &["--optics", "wave"]),
+        ("disc", &disc, &["--optics", "geometric"]),
     );
     for d in [&dir, &wave, &disc] {
         let _ = std::fs::remove_dir_all(d);
@@ -303,18 +314,17 @@ fn an_aberrated_eyes_fit_is_best_under_that_eye() {
         serde_json::from_slice(&std::fs::read(typ.join("decompose.json")).unwrap()).unwrap();
     assert_eq!(report["fit_optics"], "wave", "{report}");
     assert_eq!(report["eye"], "typical", "{report}");
-    let score = |d: &Path, eye: &str| stack_mse(d, &["--optics", "wave", "--eye-model", eye]);
-    let (tt, ti) = (score(&typ, "typical"), score(&ideal, "typical"));
-    let (it, ii) = (score(&typ, "ideal"), score(&ideal, "ideal"));
-    println!("under the typical eye: typical fit {tt:.3e}, ideal fit {ti:.3e}");
-    println!("under the ideal eye: typical fit {it:.3e}, ideal fit {ii:.3e}");
-    assert!(
-        tt < ti,
-        "under the typical eye the typical fit {tt} >= the ideal fit {ti}"
-    );
-    assert!(
-        ii < it,
-        "under the ideal eye the ideal fit {ii} >= the typical fit {it}"
+    each_fit_is_best_under_its_eye(
+        (
+            "typical",
+            &typ,
+            &["--optics", "wave", "--eye-model", "typical"],
+        ),
+        (
+            "ideal",
+            &ideal,
+            &["--optics", "wave", "--eye-model", "ideal"],
+        ),
     );
     for d in [&dir, &typ, &ideal] {
         let _ = std::fs::remove_dir_all(d);
