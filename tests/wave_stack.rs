@@ -5,7 +5,7 @@
 //! files through the command.
 
 use dioptra::calibration::{Calibration, EYE_NAMES};
-use dioptra::optics::chromatic::Light;
+use dioptra::optics::chromatic::{lca_defocus_d, Light};
 use dioptra::optics::eye_model::EyeModel;
 use dioptra::optics::wave::PupilFunction;
 use dioptra::render::headless::{millidiopters, png_gray16};
@@ -347,4 +347,70 @@ fn simulate_stack_and_retina_eye_models_and_bad_eye_files() {
     );
     assert!(text.contains("OTF table(s) built in"), "{text}");
     let _ = std::fs::remove_dir_all(&dir);
+}
+
+/// An eye without symmetry (astigmatism, coma, trefoil) in two wavelengths
+/// on the 2-D path: every bin of every pair's table is the luminance-weighted
+/// sum of the pupil function's own OTF (`PupilFunction::otf`, the direct
+/// 2-D quadrature of the overlap, not the chord integrals the tables use) at
+/// the bin's frequency and orientation, with each wavelength's LCA added to
+/// the pair's defocus, within 2e-6 (f32 tables). A sign slip in the
+/// orientation, the LCA, or the factoring of the pairs' phasors (the
+/// accommodation's and the plane's apart) fails it: coma and trefoil make
+/// the OTF complex and odd in angle.
+#[test]
+fn an_asymmetric_polychromatic_eyes_tables_are_the_pupil_functions_otf() {
+    let model = EyeModel::from_toml(
+        "name = \"odd\"\npupil_mm = 6.0\nwavelength_nm = 555.0\n[zernike_um]\nj5 = 0.15\nj7 = -0.12\nj9 = 0.08\nj12 = 0.05\n",
+        "odd.toml",
+    )
+    .unwrap();
+    let g = grid(24, 14, 2.0);
+    let plan = Plan::new(g.width, g.height, 4.0);
+    let light = Light {
+        name: "two",
+        samples: vec![(530.0, 0.6), (620.0, 0.4)],
+    };
+    let eye = WaveEye::new(4.0, model.clone(), light.clone(), 555.0).unwrap();
+    assert!(!eye.real_otf());
+    let pairs = [
+        (2.54, 2.54),
+        (1.87, 2.54),
+        (2.2, 2.0),
+        (1.87, 3.21),
+        (3.21, 1.87),
+    ];
+    let t = OtfTables::build(&plan, &g, &eye, &pairs).unwrap();
+    assert_eq!(t.len(), pairs.len());
+    let c = model.coefficients_at(4.0).unwrap().unwrap();
+    let rad_per_px = g.rad_per_px();
+    let (mut worst, mut largest_im) = (0.0f64, 0.0f64);
+    for &(d, a) in &pairs {
+        let pupils: Vec<(PupilFunction, f64)> = light
+            .samples
+            .iter()
+            .map(|&(nm, w)| {
+                let p = PupilFunction::new(4.0, nm, d + lca_defocus_d(nm, 555.0) - a)
+                    .unwrap()
+                    .with_aberrations(&c)
+                    .unwrap();
+                (p, w)
+            })
+            .collect();
+        for (v, (fx, fy)) in t.table(d, a).iter().zip(bins(&plan)) {
+            let nu = fx.hypot(fy) / rad_per_px;
+            let angle = (-fy).atan2(fx);
+            let want = pupils.iter().fold(
+                rustfft::num_complex::Complex64::new(0.0, 0.0),
+                |s, (p, w)| s + *w * p.otf(nu, angle).unwrap(),
+            );
+            worst = worst
+                .max((v.re as f64 - want.re).abs())
+                .max((v.im as f64 - want.im).abs());
+            largest_im = largest_im.max(want.im.abs());
+        }
+    }
+    assert!(worst < 2e-6, "{worst}");
+    // The comparison has something to catch: the OTF is far from real.
+    assert!(largest_im > 0.05, "{largest_im}");
 }

@@ -277,8 +277,9 @@ pub struct FixedFrequencyOtf {
     /// π A ν: b per diopter of defocus.
     b_per_d: f64,
     max_defocus_d: f64,
-    /// (x, H) per φ node and side.
-    chords: Vec<(f64, Complex64)>,
+    /// (x, H at +x, H at −x) per φ node: exp(i b (−x)) is the conjugate of
+    /// exp(i b x), so one phasor serves both sides.
+    chords: Vec<(f64, Complex64, Complex64)>,
     /// Beyond the cutoff: identically 0.
     zero: bool,
 }
@@ -315,43 +316,46 @@ impl FixedFrequencyOtf {
         let hoa = pupil.aberration_phase_bound();
         let b = b_per_d * max_defocus_d;
         let (n_phi, n_eta) = overlap_nodes(b, hoa)?;
-        let k = 2.0 * PI / pupil.wavelength_m;
+        // Phase per µm of wavefront.
+        let k = 2.0 * PI / pupil.wavelength_m * 1e-6;
         let r_mm = 0.5 * pupil.pupil_m * 1e3;
-        // Amplitude √(10^(−ρ r²)) at a point in units of R.
-        let amp = |x: f64, y: f64| {
-            if sc_rho == 0.0 {
-                1.0
-            } else {
-                10f64.powf(-0.5 * sc_rho * r_mm * r_mm * (x * x + y * y))
-            }
-        };
+        // A(xp, y)·A(xm, y) = 10^(−ρr²(xp² + xm² + 2y²)/2), A = √(10^(−ρ r²)).
+        let sc = 0.5 * sc_rho * r_mm * r_mm * std::f64::consts::LN_10;
         // ∫ A² over the unit disc: π for no apodisation.
         let norm = if sc_rho == 0.0 {
             PI
         } else {
-            let a = sc_rho * r_mm * r_mm * std::f64::consts::LN_10;
+            let a = 2.0 * sc;
             PI * (1.0 - (-a).exp()) / a
         };
-        let (ca, sa) = (angle.cos(), angle.sin());
-        let w_hoa =
-            |xs: f64, y: f64| 1e-6 * pupil.polynomial.eval(xs * ca - y * sa, xs * sa + y * ca);
+        // The shear frame's u axis along the frequency: along each chord
+        // (u fixed) the phase difference is a polynomial in y, found once.
+        let turned = pupil.polynomial.rotated(angle);
         let rule_phi = quadrature::cached(n_phi);
         let rule_eta = quadrature::cached(n_eta);
-        let mut chords = Vec::with_capacity(2 * rule_phi.nodes.len());
+        let mut line = Vec::new();
+        let mut chord_h = |side: f64, c: f64| {
+            turned.shear_difference_in_y(side, sigma, &mut line);
+            let (xp, xm) = (side + sigma, side - sigma);
+            let mut h = Complex64::new(0.0, 0.0);
+            for (eta, we) in rule_eta.on(-1.0, 1.0) {
+                let y = c * eta;
+                let ph = k * super::zernike::horner(&line, y);
+                let amp = if sc == 0.0 {
+                    1.0
+                } else {
+                    (-sc * (xp * xp + xm * xm + 2.0 * y * y)).exp()
+                };
+                h += we * amp * Complex64::from_polar(1.0, ph);
+            }
+            h
+        };
+        let mut chords = Vec::with_capacity(rule_phi.nodes.len());
         for (phi, wp) in rule_phi.on(sigma.asin(), 0.5 * PI) {
             let (s, c) = phi.sin_cos();
             let x = s - sigma;
-            let chord = c * c * wp;
-            for side in [x, -x] {
-                let mut h = Complex64::new(0.0, 0.0);
-                for (eta, we) in rule_eta.on(-1.0, 1.0) {
-                    let y = c * eta;
-                    let (xp, xm) = (side + sigma, side - sigma);
-                    let ph = k * (w_hoa(xp, y) - w_hoa(xm, y));
-                    h += we * amp(xp, y) * amp(xm, y) * Complex64::from_polar(1.0, ph);
-                }
-                chords.push((side, chord * h / norm));
-            }
+            let chord = c * c * wp / norm;
+            chords.push((x, chord * chord_h(x, c), chord * chord_h(-x, c)));
         }
         Ok(FixedFrequencyOtf {
             b_per_d,
@@ -361,12 +365,17 @@ impl FixedFrequencyOtf {
         })
     }
 
-    /// The OTF at defocus `defocus_d` (diopters; beyond the bound it is
-    /// refused, the nodes no longer resolving the phase).
-    pub fn at(&self, defocus_d: f64) -> Result<Complex64, WaveError> {
+    fn check(&self, defocus_d: f64) -> Result<(), WaveError> {
         if !(defocus_d.is_finite() && defocus_d.abs() <= self.max_defocus_d * (1.0 + 1e-12)) {
             return Err(WaveError::BadDefocus(defocus_d));
         }
+        Ok(())
+    }
+
+    /// The OTF at defocus `defocus_d` (diopters; beyond the bound it is
+    /// refused, the nodes no longer resolving the phase).
+    pub fn at(&self, defocus_d: f64) -> Result<Complex64, WaveError> {
+        self.check(defocus_d)?;
         if self.zero {
             return Ok(Complex64::new(0.0, 0.0));
         }
@@ -374,8 +383,60 @@ impl FixedFrequencyOtf {
         Ok(self
             .chords
             .iter()
-            .map(|&(x, h)| h * Complex64::from_polar(1.0, b * x))
+            .map(|&(x, hp, hm)| {
+                let e = Complex64::from_polar(1.0, b * x);
+                hp * e + hm * e.conj()
+            })
             .sum())
+    }
+
+    /// `weight` × the OTF at every pair's defocus d_p − a_q, added into
+    /// `out[k]` for `pairs[k]` = (p, q): [`FixedFrequencyOtf::at`] for many
+    /// pairs at once. exp(i b (d − a) x) = exp(i b d x)·exp(−i b a x), so the
+    /// phasors are taken once per value, not once per pair (a focal stack
+    /// asks for every plane and slice at every state).
+    pub fn accumulate_pairs(
+        &self,
+        weight: f64,
+        d: &[f64],
+        a: &[f64],
+        pairs: &[(usize, usize)],
+        out: &mut [Complex64],
+    ) -> Result<(), WaveError> {
+        for &(p, q) in pairs {
+            self.check(d[p] - a[q])?;
+        }
+        if self.zero {
+            return Ok(());
+        }
+        let n = self.chords.len();
+        // Per plane value: (H+ e_d, H− conj e_d); per state: exp(−i b a x).
+        let mut g = Vec::with_capacity(d.len() * n);
+        for &dp in d {
+            let b = self.b_per_d * dp;
+            g.extend(self.chords.iter().map(|&(x, hp, hm)| {
+                let e = Complex64::from_polar(1.0, b * x);
+                (hp * e, hm * e.conj())
+            }));
+        }
+        let mut f = Vec::with_capacity(a.len() * n);
+        for &aq in a {
+            let b = self.b_per_d * aq;
+            f.extend(
+                self.chords
+                    .iter()
+                    .map(|&(x, _, _)| Complex64::from_polar(1.0, -b * x)),
+            );
+        }
+        for (o, &(p, q)) in out.iter_mut().zip(pairs) {
+            let s: Complex64 = g[p * n..p * n + n]
+                .iter()
+                .zip(&f[q * n..q * n + n])
+                .map(|(&(gp, gm), &e)| gp * e + gm * e.conj())
+                .sum();
+            *o += weight * s;
+        }
+        Ok(())
     }
 }
 

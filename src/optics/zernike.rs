@@ -130,6 +130,73 @@ impl Polynomial {
         }
         acc
     }
+
+    /// The same wavefront in axes turned by `angle` (radians, anticlockwise):
+    /// P_r(u, v) = P(u cos a − v sin a, u sin a + v cos a), exact (each
+    /// monomial expanded by the binomial theorem). The aberrated OTF along a
+    /// direction integrates in the frame whose u axis is that direction.
+    pub fn rotated(&self, angle: f64) -> Polynomial {
+        let d = self.degree;
+        let w = d + 1;
+        let (ca, sa) = (angle.cos(), angle.sin());
+        // Powers of x = ca·u − sa·v and y = sa·u + ca·v: p[k][m] is the
+        // coefficient of u^(k−m) v^m.
+        let powers = |cu: f64, cv: f64| {
+            let mut p = vec![vec![1.0]];
+            for k in 0..d {
+                let mut next = vec![0.0; k + 2];
+                for (m, &c) in p[k].iter().enumerate() {
+                    next[m] += c * cu;
+                    next[m + 1] += c * cv;
+                }
+                p.push(next);
+            }
+            p
+        };
+        let (px, py) = (powers(ca, -sa), powers(sa, ca));
+        let mut a = vec![0.0; w * w];
+        for i in 0..=d {
+            for j in 0..=d - i {
+                let c = self.a[i * w + j];
+                if c == 0.0 {
+                    continue;
+                }
+                // x^i y^j: the product of two homogeneous polynomials.
+                for (m1, &c1) in px[i].iter().enumerate() {
+                    for (m2, &c2) in py[j].iter().enumerate() {
+                        let m = m1 + m2;
+                        a[(i + j - m) * w + m] += c * c1 * c2;
+                    }
+                }
+            }
+        }
+        Polynomial { degree: d, a }
+    }
+
+    /// P(x + s, y) − P(x − s, y) as a polynomial in y: `out[j]` is the
+    /// coefficient of y^j (j ≤ degree; `out` is resized). What the sheared
+    /// pupils' phase difference is along one chord of their overlap.
+    pub fn shear_difference_in_y(&self, x: f64, s: f64, out: &mut Vec<f64>) {
+        let w = self.degree + 1;
+        out.clear();
+        out.resize(w, 0.0);
+        let (xp, xm) = (x + s, x - s);
+        // Σ_i a_ij (xp^i − xm^i), by Horner in each.
+        for (j, o) in out.iter_mut().enumerate() {
+            let (mut hp, mut hm) = (0.0, 0.0);
+            for i in (0..w - j).rev() {
+                let c = self.a[i * w + j];
+                hp = hp * xp + c;
+                hm = hm * xm + c;
+            }
+            *o = hp - hm;
+        }
+    }
+}
+
+/// Σ c_j y^j by Horner's rule.
+pub fn horner(c: &[f64], y: f64) -> f64 {
+    c.iter().rev().fold(0.0, |p, &cj| p * y + cj)
 }
 
 fn binomial(n: usize, k: usize) -> f64 {
@@ -345,6 +412,37 @@ mod tests {
                 .eval(x, y),
             0.0
         );
+    }
+
+    /// The turned polynomial and its sheared difference against the polar
+    /// Zernike sum at the turned points (every term to radial order 7, the
+    /// typical eye's, at once), and a known answer: Z(1,1) = 2x turned by a
+    /// quarter turn is −2v.
+    #[test]
+    fn the_turned_and_sheared_polynomial_is_the_zernike_sum() {
+        let all: Vec<(usize, f64)> = (0..36).map(|j| (j, 0.2 - 0.013 * j as f64)).collect();
+        let c = Coefficients::from_osa(6.0, &all).unwrap();
+        let polar = |x: f64, y: f64| c.wavefront_um(x.hypot(y), y.atan2(x));
+        let mut line = Vec::new();
+        for angle in [0.0, 0.4, -2.1, 0.5 * PI, 3.0] {
+            let r = c.polynomial().rotated(angle);
+            let (ca, sa) = (f64::cos(angle), f64::sin(angle));
+            let at = |u: f64, v: f64| polar(u * ca - v * sa, u * sa + v * ca);
+            for (u, v) in [(0.1, 0.2), (-0.6, 0.3), (0.0, -0.9), (0.7, 0.7)] {
+                assert!((r.eval(u, v) - at(u, v)).abs() < 1e-12, "{angle}: {u} {v}");
+            }
+            for (x, s, y) in [(0.1, 0.05, 0.3), (-0.2, 0.4, -0.5), (0.0, 0.3, 0.0)] {
+                r.shear_difference_in_y(x, s, &mut line);
+                let want = at(x + s, y) - at(x - s, y);
+                assert!(
+                    (horner(&line, y) - want).abs() < 1e-12,
+                    "{angle}: {x} {s} {y}"
+                );
+            }
+        }
+        let tilt = Coefficients::from_osa(6.0, &[(2, 1.0)]).unwrap();
+        let q = tilt.polynomial().rotated(0.5 * PI);
+        assert!((q.eval(0.3, 0.4) + 0.8).abs() < 1e-15);
     }
 
     /// Defocus over 6 mm seen over 3 mm: Z(2,0) scales by ε² and the

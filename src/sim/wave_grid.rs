@@ -162,11 +162,11 @@ impl OtfTables {
                 unique.push((d, a));
             }
         }
-        let defocus: Vec<f64> = unique.iter().map(|&(d, a)| d - a).collect();
         let values = if eye.real_otf() {
+            let defocus: Vec<f64> = unique.iter().map(|&(d, a)| d - a).collect();
             ideal_tables(plan, grid, eye, &defocus)
         } else {
-            aberrated_tables(plan, grid, eye, &defocus)?
+            aberrated_tables(plan, grid, eye, &unique)?
         };
         let tables = unique
             .iter()
@@ -266,15 +266,30 @@ fn interpolate(t: &[f64], u: f64) -> f64 {
     t[i] + frac * (t[(i + 1).min(n)] - t[i])
 }
 
-/// Per bin, every defocus: the aberrated (or apodised) eye's exact OTF.
+/// Per bin, every (diopters, accommodation) pair: the aberrated (or
+/// apodised) eye's exact OTF, the pairs' phasors factored by value
+/// ([`FixedFrequencyOtf::accumulate_pairs`]).
 fn aberrated_tables(
     plan: &Plan,
     grid: &AngularGrid,
     eye: &WaveEye,
-    defocus: &[f64],
+    pairs: &[(f64, f64)],
 ) -> Result<Vec<Vec<Complex32>>, SimError> {
     let rad_per_px = grid.rad_per_px();
-    let reach = defocus.iter().fold(0.0f64, |m, d| m.max(d.abs()));
+    let reach = pairs.iter().fold(0.0f64, |m, &(d, a)| m.max((d - a).abs()));
+    // The distinct diopters and accommodations, and each pair's indices.
+    let index = |values: &mut Vec<f64>, v: f64| match values.iter().position(|&u| u == v) {
+        Some(i) => i,
+        None => {
+            values.push(v);
+            values.len() - 1
+        }
+    };
+    let (mut ds, mut accs) = (Vec::new(), Vec::new());
+    let at: Vec<(usize, usize)> = pairs
+        .iter()
+        .map(|&(d, a)| (index(&mut ds, d), index(&mut accs, a)))
+        .collect();
     // One pupil function per wavelength.
     let pupils: Vec<(PupilFunction, f64, f64)> = eye
         .light
@@ -297,12 +312,14 @@ fn aberrated_tables(
             let (fx, fy) = bin_frequency(plan, x, y);
             let nu = fx.hypot(fy) / rad_per_px;
             let angle = fy.atan2(fx);
-            let mut out = vec![rustfft::num_complex::Complex64::new(0.0, 0.0); defocus.len()];
+            let mut out = vec![rustfft::num_complex::Complex64::new(0.0, 0.0); pairs.len()];
+            let mut shifted = Vec::with_capacity(ds.len());
             for (p, w, lca) in &pupils {
                 let o = FixedFrequencyOtf::new(p, sc, nu, angle, reach + lca.abs())?;
-                for (v, &dd) in out.iter_mut().zip(defocus) {
-                    *v += *w * o.at(dd + lca)?;
-                }
+                // LCA shifts every plane's defocus alike.
+                shifted.clear();
+                shifted.extend(ds.iter().map(|&d| d + lca));
+                o.accumulate_pairs(*w, &shifted, &accs, &at, &mut out)?;
             }
             Ok(out
                 .into_iter()
@@ -310,7 +327,7 @@ fn aberrated_tables(
                 .collect())
         })
         .collect::<Result<_, SimError>>()?;
-    Ok((0..defocus.len())
+    Ok((0..pairs.len())
         .map(|k| per_bin.iter().map(|v| v[k]).collect())
         .collect())
 }
