@@ -414,3 +414,37 @@ fn an_asymmetric_polychromatic_eyes_tables_are_the_pupil_functions_otf() {
     // The comparison has something to catch: the OTF is far from real.
     assert!(largest_im > 0.05, "{largest_im}");
 }
+
+/// An eye's tables are kept for the next run asking for the same plan,
+/// pixel and pairs (a study's rows on one plane set): the same values,
+/// reported as reused; another pixel size, padding or set of pairs is built
+/// afresh, and what is reused equals a fresh build bin for bin.
+#[test]
+fn an_eyes_tables_are_reused_only_for_the_same_grid_and_pairs() {
+    let model = EyeModel::from_toml(
+        "name = \"odd\"\npupil_mm = 6.0\nwavelength_nm = 555.0\n[zernike_um]\nj7 = -0.12\n",
+        "odd.toml",
+    )
+    .unwrap();
+    let eye = WaveEye::new(4.0, model, Light::monochromatic(555.0).unwrap(), 555.0).unwrap();
+    let g = grid(20, 12, 2.0);
+    let plan = Plan::new(g.width, g.height, 4.0);
+    let pairs = [(2.54, 2.54), (1.87, 2.54)];
+    let (a, reused_a) = eye.tables(&plan, &g, &pairs).unwrap();
+    assert!(!reused_a);
+    // A clone of the eye (the study's rows hold clones) shares them.
+    let (b, reused_b) = eye.clone().tables(&plan, &g, &pairs).unwrap();
+    assert!(reused_b && std::sync::Arc::ptr_eq(&a, &b));
+    let fresh = OtfTables::build(&plan, &g, &eye, &pairs).unwrap();
+    for &(d, acc) in &pairs {
+        assert_eq!(b.table(d, acc), fresh.table(d, acc));
+    }
+    let finer = grid(20, 12, 1.0);
+    let wider = Plan::new(g.width + 9, g.height, 4.0);
+    let (c, reused_c) = eye.tables(&plan, &finer, &pairs).unwrap();
+    let (_, reused_d) = eye.tables(&wider, &g, &pairs).unwrap();
+    let (e, reused_e) = eye.tables(&plan, &g, &pairs[..1]).unwrap();
+    assert!(!reused_c && !reused_d && !reused_e);
+    assert_ne!(c.table(1.87, 2.54), a.table(1.87, 2.54));
+    assert_eq!(e.len(), 1);
+}

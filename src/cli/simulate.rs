@@ -978,7 +978,13 @@ pub fn side_by_side(runs: &[(String, &crate::sim::stack::StackReport)]) -> Strin
             r.skipped_pairs,
             r.total_pairs
         );
-        if r.optics == "wave" {
+        if r.optics == "wave" && r.otf_tables_reused {
+            let _ = writeln!(
+                t,
+                "    wave optics: {} OTF table(s) (plane or slice, state), the earlier run's on the same grid and states (0 ms)",
+                r.otf_tables
+            );
+        } else if r.optics == "wave" {
             let _ = writeln!(
                 t,
                 "    wave optics: {} OTF table(s) (plane or slice, state) built once in {:.1} ms (not in the states' ms)",

@@ -38,7 +38,7 @@ use super::eye_stack::{self, AngularGrid, EyeStack, PlaneReport};
 use super::otf::{geometric_effects, response, Eye, ModelEye, WeightedPlanes};
 use super::retina::{self, Engine, RetinaOptions, SkipTiming};
 use super::spectral::{max_blur_px, Channels, SpectralEye, SpectralReference};
-use super::wave_grid::{OtfTables, WaveEye};
+use super::wave_grid::WaveEye;
 use crate::calibration::{Calibration, EYE_NAMES};
 use crate::optics::DepthFilter;
 use anyhow::{bail, Context, Result};
@@ -416,6 +416,9 @@ pub struct StackReport {
     /// cost (ms), apart from the states' times; 0 for geometric optics.
     pub otf_tables: usize,
     pub otf_tables_ms: f64,
+    /// The tables were the eye's from an earlier run on the same grid and
+    /// pairs (a study's rows on one plane set): built then, 0 ms here.
+    pub otf_tables_reused: bool,
     pub states: Vec<StateResult>,
     /// (plane, state) pairs of the display skipped (empty layer or blur under
     /// half a pixel), of all pairs, and the time that saved.
@@ -799,10 +802,12 @@ pub fn run_stack_with(
                 .chain(&sl.diopters)
                 .flat_map(|&d| states_d.iter().map(move |&a| (d, a)))
                 .collect();
-            Some(OtfTables::build(&e.plan, &g, w, &pairs)?)
+            Some(w.tables(&e.plan, &g, &pairs)?)
         }
         _ => None,
     };
+    let reused = tables.as_ref().is_some_and(|t| t.1);
+    let tables = tables.map(|t| t.0);
     // The contrast's eye per frequency: geometric, or the wave eye's OTF
     // (along x) over the states' range.
     let contrast_eyes: Option<Vec<ModelEye>> = match wave {
@@ -840,10 +845,10 @@ pub fn run_stack_with(
         let (ld, lr, planes, display_ms, reference_ms) = match &spectral {
             Some((eye, r)) => {
                 let t0 = Instant::now();
-                let (d, planes) = eye.retinal_with(pupil_m, a, tables.as_ref());
+                let (d, planes) = eye.retinal_with(pupil_m, a, tables.as_deref());
                 let display_ms = t0.elapsed().as_secs_f64() * 1e3;
                 let t1 = Instant::now();
-                let rr = r.retinal_with(pupil_m, a, tables.as_ref());
+                let rr = r.retinal_with(pupil_m, a, tables.as_deref());
                 let reference_ms = t1.elapsed().as_secs_f64() * 1e3;
                 let f64s = |v: &[f32]| v.iter().map(|&x| x as f64).collect::<Vec<f64>>();
                 (f64s(&d[0]), f64s(&rr[0]), planes, display_ms, reference_ms)
@@ -967,7 +972,12 @@ pub fn run_stack_with(
             None => geometric_effects(false, 555.0),
         },
         otf_tables: tables.as_ref().map_or(0, |t| t.len()),
-        otf_tables_ms: tables.as_ref().map_or(0.0, |t| t.ms),
+        otf_tables_ms: if reused {
+            0.0
+        } else {
+            tables.as_ref().map_or(0.0, |t| t.ms)
+        },
+        otf_tables_reused: reused,
         total_pairs: states.len() * stack.planes.len(),
         states,
         skipped_pairs: skipped,

@@ -41,6 +41,7 @@ use rayon::prelude::*;
 use rustfft::num_complex::Complex32;
 use std::collections::HashMap;
 use std::f64::consts::PI;
+use std::sync::{Arc, Mutex};
 use std::time::Instant;
 
 /// A wave eye at one pupil in one light, checked (the eye file's pupil, the
@@ -56,6 +57,40 @@ pub struct WaveEye {
     pub reference_nm: f64,
     /// What it includes, as runs print it.
     pub effects: Vec<String>,
+    /// Tables this eye has built, for the next run that asks for the same.
+    cache: TableCache,
+}
+
+/// The grid and pairs a set of tables was built for: the plan's padded
+/// size and the pixel's angle fix every bin's frequency (the grid's offset
+/// does not enter), the pairs the tables.
+#[derive(Clone, Debug, PartialEq)]
+struct CacheKey {
+    pw: usize,
+    ph: usize,
+    rad_per_px: u64,
+    pairs: Vec<(u64, u64)>,
+}
+
+/// An eye's most recent tables, shared by its clones. A study scores every
+/// configuration of one scene and plane set against one reference, on one
+/// grid, at one set of states: the same pairs, so the tables of an
+/// aberrated eye (tens of seconds on the prototype's grid) are built once
+/// per scene and plane set instead of once per row. Bounded: the last
+/// [`TableCache::CAPACITY`] sets (a study's two eyes at native and half
+/// resolution).
+#[derive(Clone, Default)]
+struct TableCache(Arc<Mutex<Vec<(CacheKey, Arc<OtfTables>)>>>);
+
+impl TableCache {
+    const CAPACITY: usize = 4;
+}
+
+impl std::fmt::Debug for TableCache {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let n = self.0.lock().map_or(0, |c| c.len());
+        write!(f, "TableCache({n} sets)")
+    }
 }
 
 impl WaveEye {
@@ -98,7 +133,39 @@ impl WaveEye {
             light,
             reference_nm,
             effects,
+            cache: TableCache::default(),
         })
+    }
+
+    /// [`OtfTables::build`] for this eye, or the tables it built before for
+    /// the same plan, grid and pairs (then `reused` is true and nothing is
+    /// computed).
+    pub fn tables(
+        &self,
+        plan: &Plan,
+        grid: &AngularGrid,
+        pairs: &[(f64, f64)],
+    ) -> Result<(Arc<OtfTables>, bool), SimError> {
+        let key = CacheKey {
+            pw: plan.pw,
+            ph: plan.ph,
+            rad_per_px: grid.rad_per_px().to_bits(),
+            pairs: pairs.iter().map(|&(d, a)| key(d, a)).collect(),
+        };
+        // A poisoned lock only loses the cache.
+        if let Ok(cache) = self.cache.0.lock() {
+            if let Some((_, t)) = cache.iter().find(|(k, _)| *k == key) {
+                return Ok((t.clone(), true));
+            }
+        }
+        let t = Arc::new(OtfTables::build(plan, grid, self, pairs)?);
+        if let Ok(mut cache) = self.cache.0.lock() {
+            if cache.len() >= TableCache::CAPACITY {
+                cache.remove(0);
+            }
+            cache.push((key, t.clone()));
+        }
+        Ok((t, false))
     }
 
     /// Whether the eye's OTF is real (and even): no aberrations and no
