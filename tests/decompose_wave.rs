@@ -187,7 +187,7 @@ fn the_fit_blurs_with_the_defocused_pupils_otf() {
     let _ = std::fs::remove_dir_all(&dir);
 }
 
-/// `decompose --optics wave` and the default (the disc) on one render, each
+/// `decompose --optics wave` and `--optics geometric` (the disc) on one render, each
 /// scored by `simulate stack` through both optics at the fit's 5 states:
 /// each fit has the lower error under the eye it was fitted for. A fit
 /// whose transfers or targets were not the wave eye's would not win under
@@ -200,7 +200,7 @@ fn each_fit_is_best_under_its_own_eye() {
     let dir = render("fits");
     let (wave, disc) = (temp("fit-wave"), temp("fit-disc"));
     decompose(&dir, &wave, &["--optics", "wave"]);
-    decompose(&dir, &disc, &[]);
+    decompose(&dir, &disc, &["--optics", "geometric"]);
     let report: Value =
         serde_json::from_slice(&std::fs::read(wave.join("decompose.json")).unwrap()).unwrap();
     assert_eq!(report["fit_optics"], "wave", "{report}");
@@ -348,7 +348,10 @@ fn eyes_the_fit_cannot_take_are_refused_in_one_line() {
             vec!["--optics", "wave", "--reference", "pupil"],
             "--reference pupil: ",
         ),
-        (vec!["--polychromatic", "white"], "--polychromatic: "),
+        (
+            vec!["--optics", "geometric", "--polychromatic", "white"],
+            "--polychromatic: ",
+        ),
         (
             vec!["--pupil-mm", "7", "--eye-model", "typical"],
             "builtin:typical: pupil_mm",

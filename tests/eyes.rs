@@ -317,16 +317,28 @@ fn one_line_error(args: &[&str], wants: &str) {
 
 #[test]
 fn simulate_atf_eyes_and_light() {
-    // The ideal eye is --optics wave, and the default is unchanged.
+    // The ideal eye is --optics wave and the default; the disc is asked
+    // for (--optics geometric, --eye geometric, or --diffraction, its
+    // approximation of diffraction). 1.955 D against the disc's 1.831 here
+    // (3 mm, 16 cpd), so a default left on the disc fails.
     let base = ["--pupil-mm", "3", "--cpd", "16"];
     let wave = json(&[&base[..], &["--optics", "wave"]].concat());
     let ideal = json(&[&base[..], &["--eye", "ideal"]].concat());
+    let default = json(&base);
     assert_eq!(wave["apparent_d"], ideal["apparent_d"]);
     assert_eq!(wave["peak_contrast"], ideal["peak_contrast"]);
-    let geo = json(&base);
+    assert_eq!(default["apparent_d"], wave["apparent_d"]);
+    assert!(default["effects"][0].as_str().unwrap().contains("wave"));
+    let geo = json(&[&base[..], &["--optics", "geometric"]].concat());
     let geo2 = json(&[&base[..], &["--eye", "geometric"]].concat());
     assert_eq!(geo["apparent_d"], geo2["apparent_d"]);
+    assert_ne!(geo["apparent_d"], wave["apparent_d"]);
     assert!(geo["effects"][0].as_str().unwrap().contains("geometric"));
+    let diffraction = json(&[&base[..], &["--diffraction"]].concat());
+    assert!(diffraction["effects"][0]
+        .as_str()
+        .unwrap()
+        .contains("geometric"));
     // Monochromatic by default, LCA only when asked; each run says which.
     let eye = illustrative_path();
     let mono = json(&[&base[..], &["--eye", &eye]].concat());
@@ -369,7 +381,11 @@ fn simulate_atf_eyes_and_light() {
         "--wavelength-nm",
     );
     one_line_error(
-        &[&base[..], &["--polychromatic", "white"]].concat(),
+        &[
+            &base[..],
+            &["--optics", "geometric", "--polychromatic", "white"],
+        ]
+        .concat(),
         "--polychromatic",
     );
     one_line_error(

@@ -56,6 +56,10 @@ fn quick_study_runs_end_to_end_and_its_orderings_hold() {
         assert_eq!(&b[..4], b"\x89PNG", "{f}");
     }
     let v = json(&out.join("study.json"));
+    // The default eye: the ideal wave eye, which the decomposition fits with.
+    assert_eq!(v["optics"], "wave");
+    assert_eq!(v["eye"], "ideal");
+    assert_eq!(v["fit_optics"], "wave");
     // Quick grid: box, tent, optimal:1, optimal:4 on the calibration; box
     // and tent on 2 and 4 even planes; nearest8 and half resolution with the
     // tent: 10 per scene.
@@ -371,7 +375,7 @@ fn a_wave_eye_scores_as_simulate_stack_and_atf_do() {
         json(&out.join("study.json"))
     };
     let w = study(&wave, &["--optics", "wave"]);
-    let g = study(&disc, &[]);
+    let g = study(&disc, &["--optics", "geometric"]);
     assert_eq!(w["optics"], "wave");
     assert_eq!(w["eye"], "ideal");
     // The ideal eye's OTF is real: the decomposition fits with it too.

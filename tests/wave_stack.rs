@@ -339,6 +339,33 @@ fn simulate_stack_and_retina_eye_models_and_bad_eye_files() {
     assert!(run["otf_tables_ms"].as_f64().unwrap() > 0.0);
     let effects = run["effects"].to_string();
     assert!(effects.contains("wave optics, eye ideal") && effects.contains("monochromatic 555 nm"));
+    // The default is the ideal wave eye; --engine spatial (ray optics only)
+    // makes it the disc, and refuses a wave eye named with it.
+    let json_of = |r: std::process::Output| -> serde_json::Value {
+        assert!(r.status.success(), "{}", String::from_utf8_lossy(&r.stderr));
+        serde_json::from_slice(&r.stdout).unwrap()
+    };
+    let default = json_of(stack(&["--json"]));
+    assert_eq!(default["runs"][0]["optics"], "wave");
+    let psnr = |x: &serde_json::Value| -> Vec<serde_json::Value> {
+        let states = x["states"].as_array().unwrap();
+        states.iter().map(|s| s["psnr_db"].clone()).collect()
+    };
+    assert_eq!(
+        psnr(&default["runs"][0]),
+        psnr(run),
+        "the default is not the ideal eye"
+    );
+    let spatial = json_of(stack(&["--engine", "spatial", "--json"]));
+    assert_eq!(spatial["runs"][0]["optics"], "geometric");
+    let r = stack(&["--engine", "spatial", "--eye-model", "typical"]);
+    let err = String::from_utf8_lossy(&r.stderr);
+    assert!(
+        !r.status.success()
+            && err.trim_end().lines().count() == 1
+            && err.contains("frequency engine"),
+        "{err}"
+    );
     let r = retina(&["--optics", "wave", "--polychromatic", "rgb"]);
     let text = String::from_utf8_lossy(&r.stdout);
     assert!(

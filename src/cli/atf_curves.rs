@@ -84,7 +84,7 @@ pub fn run(a: &AtfCurvesArgs) -> Result<()> {
             bail!("--pupils-mm: each must be in (0, 10] mm, got {p}");
         }
     }
-    let choice = EyeChoice::resolve(&a.light, a.eye.as_deref(), "--eye", false)?
+    let choice = EyeChoice::resolve(&a.light, a.eye.as_deref(), "--eye", false, false)?
         .with_display(cal.as_ref())?;
     // One eye per pupil (an eye file's pupil is checked against each).
     let eyes: Vec<(f64, EyeOptics)> = a

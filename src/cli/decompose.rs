@@ -59,10 +59,11 @@ pub struct DecomposeArgs {
     #[arg(long)]
     pub scene: Option<String>,
     /// The eye the fit models, in its transfer functions and its targets:
-    /// `geometric` (the blur disc; the default) or `ideal` (wave optics
-    /// without aberrations, as `--optics wave`; any light, `--polychromatic`
-    /// included). An aberrated eye (`typical`, an eye file with aberrations)
-    /// is refused in one line: its OTF is complex, the solvers' is real.
+    /// `ideal` (wave optics without aberrations, as `--optics wave`; any
+    /// light, `--polychromatic` included; the default), `geometric` (the
+    /// blur disc; the default with --reference pupil), `typical` or an eye
+    /// file (aberrated: a complex OTF, fitted on the CPU; `--on gpu` with
+    /// one is refused in one line).
     #[arg(long)]
     pub eye_model: Option<String>,
     #[command(flatten)]
@@ -96,7 +97,13 @@ pub fn run(a: &DecomposeArgs) -> Result<()> {
     };
     // Option errors first, before the calibration or any file is read.
     crate::decompose::problem::check_options(&o)?;
-    let choice = EyeChoice::resolve(&a.light, a.eye_model.as_deref(), "--eye-model", false)?;
+    let choice = EyeChoice::resolve(
+        &a.light,
+        a.eye_model.as_deref(),
+        "--eye-model",
+        false,
+        a.reference == ReferenceArg::Pupil,
+    )?;
     if choice.is_wave() && a.reference == ReferenceArg::Pupil {
         anyhow::bail!(
             "--reference pupil: the pupil-sampled reference is geometric optics; not with a wave eye"

@@ -15,9 +15,11 @@ use clap::Args;
 /// other two, whose `--eye` is left or right): [`EyeChoice::resolve`].
 #[derive(Args, Debug, Clone)]
 pub struct OpticsArgs {
-    /// The eye's optics: `geometric` (the blur disc, fast, right for large
-    /// blur; the default) or `wave` (the defocused pupil's exact OTF,
-    /// diffraction included; docs/defocus.md).
+    /// The eye's optics: `wave` (the defocused pupil's exact OTF, diffraction
+    /// included; docs/defocus.md; the default: the ideal eye at 555 nm) or
+    /// `geometric` (the blur disc: fast, right for large blur, the only one
+    /// with --diffraction, --engine spatial and --reference pupil, which
+    /// make it the default).
     #[arg(long, value_enum)]
     pub optics: Option<OpticsArg>,
     /// Wavelength (nm) of a monochromatic run (no LCA); default 555.
@@ -36,8 +38,9 @@ pub struct OpticsArgs {
 }
 
 /// The eye a run asked for, checked before any work: the optics as given
-/// (geometric by default), the wavefront model (None: geometric optics, or
-/// `--optics wave` without a named eye, the ideal eye) and the light.
+/// (wave by default, [`EyeChoice::resolve`]), the wavefront model (None:
+/// geometric optics, or wave optics without a named eye, the ideal eye) and
+/// the light.
 pub struct EyeChoice {
     pub optics: OpticsArg,
     pub model: Option<EyeModel>,
@@ -49,14 +52,30 @@ pub struct EyeChoice {
 
 impl EyeChoice {
     /// `eye` is the eye's name or file as given to `flag` (`--eye`,
-    /// `--eye-model`); `diffraction` whether `--diffraction` was given.
+    /// `--eye-model`); `diffraction` whether `--diffraction` was given;
+    /// `geometric_run` whether the run's other flags ask for what only
+    /// geometric optics has (`--engine spatial`, `--reference pupil`).
+    ///
+    /// The default optics is `wave` (the ideal eye at 555 nm): exact at any
+    /// defocus, and what every figure the project reports is for. It is
+    /// `geometric` where nothing else could be meant: `{flag} geometric`,
+    /// `--diffraction` (the disc times the diffraction MTF, the old
+    /// approximation) and a geometric-only run with no wave eye named.
     pub fn resolve(
         o: &OpticsArgs,
         eye: Option<&str>,
         flag: &str,
         diffraction: bool,
+        geometric_run: bool,
     ) -> Result<Self> {
-        let optics = o.optics.unwrap_or(OpticsArg::Geometric);
+        let geometric_default = eye == Some("geometric")
+            || diffraction
+            || (geometric_run && eye.is_none() && o.polychromatic.is_none());
+        let optics = o.optics.unwrap_or(if geometric_default {
+            OpticsArg::Geometric
+        } else {
+            OpticsArg::Wave
+        });
         if diffraction && optics == OpticsArg::Wave {
             bail!("--diffraction: only with --optics geometric (wave optics includes diffraction)");
         }

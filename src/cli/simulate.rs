@@ -78,9 +78,9 @@ pub struct StackArgs {
     /// its timing.json names).
     #[arg(long)]
     pub scene: Option<String>,
-    /// The eye's optics model, as `simulate atf --eye` takes it: `geometric`
-    /// (the default: the blur disc), `ideal` (wave optics, no aberrations;
-    /// the same as `--optics wave`), `typical` (Thibos et al. 2002's mean
+    /// The eye's optics model, as `simulate atf --eye` takes it: `ideal`
+    /// (wave optics, no aberrations; the default, as `--optics wave`),
+    /// `geometric` (the blur disc, as `--optics geometric`), `typical` (Thibos et al. 2002's mean
     /// eye, up to 6 mm) or an eye file (`.toml`). Wave optics:
     /// each plane's (and reference slice's) transfer function is the eye's
     /// OTF on the frequency grid (docs/simulation.md).
@@ -122,8 +122,9 @@ pub struct AtfArgs {
     /// Dioptric distance the depth-filtered image simulates (1/m).
     #[arg(long, allow_negative_numbers = true)]
     pub target_d: f64,
-    /// The eye: `geometric` (today's default), `ideal` (wave optics, no
-    /// aberrations), `typical` (the mean higher-order aberrations of 200
+    /// The eye: `ideal` (wave optics, no aberrations; the default),
+    /// `geometric` (the blur disc; the default with --diffraction),
+    /// `typical` (the mean higher-order aberrations of 200
     /// eyes, Thibos et al. 2002, pupils up to 6 mm) or an eye
     /// file (`.toml`: Zernike coefficients, pupil, wavelength, optional
     /// Stiles-Crawford). Aberrated eyes: the OTF along x, a vertical grating.
@@ -278,9 +279,9 @@ pub struct RetinaArgs {
     /// `--optics geometric` only, wave optics has it already).
     #[arg(long)]
     pub diffraction: bool,
-    /// The eye's optics model, as `simulate atf --eye` takes it: `geometric`
-    /// (the default: the blur disc), `ideal` (wave optics, no aberrations;
-    /// the same as `--optics wave`), `typical` (Thibos et al. 2002's mean
+    /// The eye's optics model, as `simulate atf --eye` takes it: `ideal`
+    /// (wave optics, no aberrations; the default, as `--optics wave`),
+    /// `geometric` (the blur disc, as `--optics geometric`), `typical` (Thibos et al. 2002's mean
     /// eye, up to 6 mm) or an eye file (`.toml`). Wave optics:
     /// each plane's (and reference slice's) transfer function is the eye's
     /// OTF on the frequency grid (docs/simulation.md).
@@ -377,7 +378,7 @@ fn atf(a: &AtfArgs) -> Result<()> {
         .as_ref()
         .map(|p| crate::calibration::Calibration::load(p))
         .transpose()?;
-    let choice = EyeChoice::resolve(&a.light, a.eye.as_deref(), "--eye", a.diffraction)?
+    let choice = EyeChoice::resolve(&a.light, a.eye.as_deref(), "--eye", a.diffraction, false)?
         .with_display(cal.as_ref())?;
     let (optics, wavelength_nm, model) = (choice.optics, choice.wavelength_nm, &choice.model);
     let mut eye = Eye::new(a.pupil_mm, a.cpd)
@@ -605,6 +606,7 @@ fn retina_cmd(a: &RetinaArgs) -> Result<()> {
         a.eye_model.as_deref(),
         "--eye-model",
         a.diffraction,
+        a.engine != EngineArg::Frequency || a.reference != ReferenceArg::Layered,
     )?
     .with_display(Some(&cal))?;
     let wave = choice.wave_eye(a.pupil_mm)?;
@@ -785,8 +787,14 @@ fn stack_cmd(a: &StackArgs) -> Result<()> {
         Some(p) => crate::calibration::Calibration::load(p)?,
         None => eye_stack::render_calibration(&a.from)?,
     };
-    let choice = EyeChoice::resolve(&a.light, a.eye_model.as_deref(), "--eye-model", false)?
-        .with_display(Some(&first_cal))?;
+    let choice = EyeChoice::resolve(
+        &a.light,
+        a.eye_model.as_deref(),
+        "--eye-model",
+        false,
+        a.engine != EngineArg::Frequency || a.reference != ReferenceArg::Layered,
+    )?
+    .with_display(Some(&first_cal))?;
     let wave = choice.wave_eye(a.pupil_mm)?;
     wave_only_where_it_can(wave.is_some(), a.engine, a.reference)?;
     let pupil_scene = pupil_inputs(a.reference, a.pupil_samples, &a.scene, &a.from)?;

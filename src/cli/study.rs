@@ -112,8 +112,8 @@ pub struct StudyArgs {
     #[arg(long, value_name = "K/N")]
     pub shard: Option<String>,
     /// The eye the scores are for, as `simulate stack --eye-model` takes it:
-    /// `geometric` (the default: the blur disc), `ideal` (wave optics, no
-    /// aberrations), `typical` (Thibos et al. 2002's mean eye, up to 6 mm)
+    /// `ideal` (wave optics, no aberrations; the default), `geometric` (the
+    /// blur disc; the default with --reference pupil), `typical` (Thibos et al. 2002's mean eye, up to 6 mm)
     /// or an eye file (`.toml`). Wave optics scores the focal
     /// stacks with the eye's OTF and finds the apparent focus with it; the
     /// decomposition fits with it too where its OTF is real (the ideal eye),
@@ -222,6 +222,7 @@ fn run_study(a: &StudyArgs) -> Result<()> {
         a.eye_model.as_deref(),
         "--eye-model",
         false,
+        a.reference == ReferenceArg::Pupil,
     )?
     .with_display(Some(&base))?;
     let eye = match choice.wave_eye(a.pupil_mm)? {

@@ -86,10 +86,12 @@ impl TableCache {
     const CAPACITY: usize = 4;
 }
 
+/// Nothing of what it holds: an eye's `Debug` text is its identity in a
+/// sharded study's key (`crate::study::shard::eye_key`), which must not
+/// depend on the tables a run happened to build.
 impl std::fmt::Debug for TableCache {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        let n = self.0.lock().map_or(0, |c| c.len());
-        write!(f, "TableCache({n} sets)")
+        f.write_str("TableCache")
     }
 }
 

@@ -197,6 +197,20 @@ where
     Ok(())
 }
 
+/// Where `c`'s eye focuses a real object at `d` (D): its `real_d`
+/// interpolated linearly over `truth_d`, `d` itself where none was kept or
+/// `d` is outside.
+fn real_object_at(c: &crate::sim::atf_curves::AtfCurve, d: f64) -> f64 {
+    let n = c.truth_d.len().min(c.real_d.len());
+    (1..n)
+        .find(|&i| (c.truth_d[i - 1]..=c.truth_d[i]).contains(&d))
+        .map_or(d, |i| {
+            let (t0, t1) = (c.truth_d[i - 1], c.truth_d[i]);
+            let u = if t1 > t0 { (d - t0) / (t1 - t0) } else { 0.0 };
+            c.real_d[i - 1] + u * (c.real_d[i] - c.real_d[i - 1])
+        })
+}
+
 /// `atf.png`: analytic curves for the study's rules on the planes of `cal`, the
 /// gratings' measured points from the rows on those planes.
 pub fn atf_png(r: &StudyReport) -> Result<Vec<u8>> {
@@ -224,7 +238,13 @@ pub fn atf_png_with(r: &StudyReport, text: bool) -> Result<Vec<u8>> {
         .filter_map(|x| {
             let g = super::atf::GratingTarget::of_spec(&x.scene).ok()??;
             let e = x.grating_error_d?;
-            Some((g.cpd, g.diopters, g.diopters + e, x.filter.clone()))
+            // The error is against where the eye focuses a real grating
+            // there: drawn from that point, as the curves are judged.
+            let real = curves
+                .iter()
+                .find(|c| c.cpd == g.cpd)
+                .map_or(g.diopters, |c| real_object_at(c, g.diopters));
+            Some((g.cpd, g.diopters, real + e, x.filter.clone()))
         })
         .collect();
     let size = (1500, 520);
@@ -234,7 +254,7 @@ pub fn atf_png_with(r: &StudyReport, text: bool) -> Result<Vec<u8>> {
             let mut ys: Vec<f64> = curves
                 .iter()
                 .filter(|c| c.cpd == *cpd)
-                .flat_map(|c| c.apparent_d.iter().copied())
+                .flat_map(|c| c.apparent_d.iter().chain(&c.real_d).copied())
                 .collect();
             ys.extend(points.iter().filter(|p| p.0 == *cpd).map(|p| p.2));
             ys.extend([lo, hi]);
@@ -275,6 +295,28 @@ pub fn atf_png_with(r: &StudyReport, text: bool) -> Result<Vec<u8>> {
                 4,
                 RGBColor(150, 150, 150).stroke_width(1),
             ))?;
+            // An eye with aberrations or LCA focuses a real object away from
+            // its distance; the rules are judged against where it does
+            // (`AtfCurve::real_d`), so that curve is drawn, in black.
+            if let Some(c) = curves.iter().find(|c| c.cpd == *cpd).filter(|c| {
+                c.real_d.len() == c.truth_d.len()
+                    && c.real_d
+                        .iter()
+                        .zip(&c.truth_d)
+                        .any(|(r, t)| (r - t).abs() > 1e-6)
+            }) {
+                let s = chart.draw_series(DashedLineSeries::new(
+                    c.truth_d.iter().copied().zip(c.real_d.iter().copied()),
+                    6,
+                    4,
+                    BLACK.stroke_width(1),
+                ))?;
+                if text && k == 0 {
+                    s.label("real object, this eye").legend(|(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(1))
+                    });
+                }
+            }
             for &p in &planes {
                 chart.draw_series(LineSeries::new(
                     [(p, y0), (p, y1)],
@@ -320,4 +362,28 @@ pub fn atf_png_with(r: &StudyReport, text: bool) -> Result<Vec<u8>> {
         }
         Ok(())
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::real_object_at;
+    use crate::sim::atf_curves::AtfCurve;
+
+    /// A grating's point is drawn from where the eye focuses a real object:
+    /// linear between kept points, the distance itself without them.
+    #[test]
+    fn the_real_object_is_interpolated_between_kept_points() {
+        let mut c = AtfCurve {
+            cpd: 8.0,
+            filter: "tent".into(),
+            truth_d: vec![1.0, 2.0, 3.0],
+            apparent_d: vec![1.0, 2.0, 3.0],
+            real_d: vec![0.9, 1.8, 2.9],
+        };
+        assert!((real_object_at(&c, 2.25) - 2.075).abs() < 1e-12);
+        assert!((real_object_at(&c, 1.0) - 0.9).abs() < 1e-12);
+        assert_eq!(real_object_at(&c, 3.5), 3.5);
+        c.real_d.clear();
+        assert_eq!(real_object_at(&c, 2.25), 2.25);
+    }
 }
