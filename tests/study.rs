@@ -588,3 +588,65 @@ fn optimal_rows_gain_the_gpu_cost_inside_the_frame() {
     assert!(md.contains("| decomposition GPU ms |"), "{md}");
     let _ = std::fs::remove_dir_all(&out);
 }
+
+/// An aberrated eye (coma and trefoil: a complex OTF) through the study: the
+/// decomposition fits with that eye (`fit_optics: wave`, the CPU solvers'
+/// complex path) and its row beats the tent under it, with no NaN anywhere.
+/// A fit whose adjoint missed the conjugate would not converge (the closed
+/// form's normal matrix gave NaN, BENCHMARKS.md "The decomposition through
+/// an aberrated eye"); one that fell back on the disc would say
+/// `geometric`.
+#[test]
+fn an_aberrated_eye_fits_and_scores_through_itself() {
+    let out = tmp("aberrated");
+    std::fs::create_dir_all(&out).unwrap();
+    let eye = out.join("coma.toml");
+    std::fs::write(
+        &eye,
+        "name = \"coma\"\npupil_mm = 6.0\nwavelength_nm = 555.0\n[zernike_um]\nj7 = 0.2\nj9 = -0.1\n",
+    )
+    .unwrap();
+    let report = out.join("study");
+    let tiny = concat!(env!("CARGO_MANIFEST_DIR"), "/tests/data/tiny.toml");
+    ok(&dioptra(
+        &[
+            "study",
+            "--quiet",
+            "--calibration",
+            tiny,
+            "--scenes",
+            "builtin:occlusion",
+            "--filters",
+            "tent,optimal:2",
+            "--planes",
+            "cal",
+            "--outputs",
+            "dither8",
+            "--resolutions",
+            "native",
+            "--states",
+            "3",
+            "--eye-model",
+            eye.to_str().unwrap(),
+            "--out",
+            report.to_str().unwrap(),
+        ],
+        &[],
+    ));
+    let v = json(&report.join("study.json"));
+    no_nan(&v, "");
+    assert_eq!(v["eye"], "coma");
+    assert_eq!(v["fit_optics"], "wave");
+    let r = rows(&v, "builtin:occlusion");
+    let (tent, opt) = (
+        find(&r, "tent cal dither8"),
+        find(&r, "optimal:2 cal dither8"),
+    );
+    assert!(
+        f(opt, "psnr_worst_db") > f(tent, "psnr_worst_db") + 1.0,
+        "optimal:2 {} dB, tent {} dB",
+        f(opt, "psnr_worst_db"),
+        f(tent, "psnr_worst_db")
+    );
+    let _ = std::fs::remove_dir_all(&out);
+}

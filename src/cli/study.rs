@@ -116,8 +116,8 @@ pub struct StudyArgs {
     /// blur disc; the default with --reference pupil), `typical` (Thibos et al. 2002's mean eye, up to 6 mm)
     /// or an eye file (`.toml`). Wave optics scores the focal
     /// stacks with the eye's OTF and finds the apparent focus with it; the
-    /// decomposition fits with it too where its OTF is real (the ideal eye),
-    /// with the disc for an aberrated eye (the report says which).
+    /// decomposition fits with it too (on the CPU; an aberrated eye's OTF is
+    /// complex).
     #[arg(long)]
     pub eye_model: Option<String>,
     #[command(flatten)]

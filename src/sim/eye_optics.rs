@@ -9,12 +9,12 @@
 //!   (`crate::sim::otf::ModelEye`, as `simulate atf --optics wave` computes
 //!   it).
 //!
-//! The decomposition fits with the scoring eye where every solver the study
-//! runs can: the disc, and a wave eye without aberrations (real OTFs,
-//! `crate::decompose::operator::wave_transfers`). An aberrated eye's OTF is
-//! complex, which the CPU's solvers take but the GPU's passes (the study's
-//! `--optimal-gpu` timing) do not, so its optimal rows are the geometric
-//! fit seen by that eye, and the report says so ([`EyeOptics::fit_optics`]).
+//! The decomposition fits with the scoring eye, any eye: the study fits on
+//! the CPU, whose solvers take an aberrated eye's complex OTF
+//! (`crate::decompose::operator`). The study's `--optimal-gpu` timing is the
+//! in-frame decomposition's (`crate::decompose::frame`, the disc's real
+//! transfers), which no eye changes; the report names the fit's optics
+//! ([`EyeOptics::fit_optics`]).
 
 use super::otf::{apparent_focus_in, max_plane_defocus, Eye, ModelEye, WeightedPlanes};
 use super::wave_grid::WaveEye;
@@ -61,11 +61,10 @@ impl EyeOptics {
         }
     }
 
-    /// The wave eye the decomposition fits with: this one where it has no
-    /// aberrations; None for the disc, or where the fit falls back on it
-    /// (see the module documentation).
+    /// The wave eye the decomposition fits with: this one; None for the
+    /// disc.
     pub fn fit_eye(&self) -> Option<&WaveEye> {
-        self.wave().filter(|w| w.real_otf())
+        self.wave()
     }
 
     /// The optics the decomposition fits with: `wave` for [`EyeOptics::fit_eye`],
