@@ -471,7 +471,11 @@ fn an_eyes_tables_are_reused_only_for_the_same_grid_and_pairs() {
     let (c, reused_c) = eye.tables(&plan, &finer, &pairs).unwrap();
     let (_, reused_d) = eye.tables(&wider, &g, &pairs).unwrap();
     let (e, reused_e) = eye.tables(&plan, &g, &pairs[..1]).unwrap();
-    assert!(!reused_c && !reused_d && !reused_e);
+    // A clone given another pupil after the fact builds its own.
+    let mut other_pupil = eye.clone();
+    other_pupil.pupil_mm = 3.0;
+    let (_, reused_f) = other_pupil.tables(&plan, &g, &pairs).unwrap();
+    assert!(!reused_c && !reused_d && !reused_e && !reused_f);
     assert_ne!(c.table(1.87, 2.54), a.table(1.87, 2.54));
     assert_eq!(e.len(), 1);
 }

@@ -63,13 +63,16 @@ pub struct WaveEye {
 
 /// The grid and pairs a set of tables was built for: the plan's padded
 /// size and the pixel's angle fix every bin's frequency (the grid's offset
-/// does not enter), the pairs the tables.
+/// does not enter), the pairs the tables; and the eye's public fields as
+/// they were (its pupil, light and model), so that a clone changed after
+/// the fact does not read its original's tables.
 #[derive(Clone, Debug, PartialEq)]
 struct CacheKey {
     pw: usize,
     ph: usize,
     rad_per_px: u64,
     pairs: Vec<(u64, u64)>,
+    eye: String,
 }
 
 /// An eye's most recent tables, shared by its clones. A study scores every
@@ -153,6 +156,13 @@ impl WaveEye {
             ph: plan.ph,
             rad_per_px: grid.rad_per_px().to_bits(),
             pairs: pairs.iter().map(|&(d, a)| key(d, a)).collect(),
+            eye: format!(
+                "{:?} {:?} {:?} {:?}",
+                self.pupil_mm.to_bits(),
+                self.reference_nm.to_bits(),
+                self.light,
+                self.model
+            ),
         };
         // A poisoned lock only loses the cache.
         if let Ok(cache) = self.cache.0.lock() {
